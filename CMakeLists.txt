@@ -31,6 +31,8 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tomlplusplus QUIET)
 find_package(urdfdom QUIET)
+find_package(tinyxml2 QUIET)
+find_package(console_bridge QUIET)
 find_package(Ceres QUIET)
 
 # --- mmc::mmc: the math core (Eigen only) and the io that needs only toml++ --------------------------
@@ -53,11 +55,12 @@ if(TARGET tomlplusplus::tomlplusplus)
 endif()
 
 # --- mmc::urdf: the URDF loader (urdfdom) ------------------------------------------------------------
-if(urdfdom_FOUND)
+if(urdfdom_FOUND AND TARGET tinyxml2::tinyxml2)
   add_library(mmc_urdf INTERFACE)
   add_library(mmc::urdf ALIAS mmc_urdf)
   set_target_properties(mmc_urdf PROPERTIES EXPORT_NAME urdf)
-  target_link_libraries(mmc_urdf INTERFACE mmc urdfdom::urdfdom_model)
+  target_include_directories(mmc_urdf INTERFACE ${urdfdom_INCLUDE_DIRS})
+  target_link_libraries(mmc_urdf INTERFACE mmc urdfdom::urdfdom_model tinyxml2::tinyxml2 console_bridge::console_bridge)
   list(APPEND MMC_EXPORTED_TARGETS mmc_urdf)
 endif()
 

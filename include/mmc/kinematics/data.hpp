@@ -1,0 +1,44 @@
+// kinematics::Data: the per-evaluation results and scratch of one Model (body poses, marker positions, Jacobians).
+#pragma once
+
+#include <mmc/kinematics/model.hpp>
+
+#include <vector>
+
+namespace mmc::kinematics {
+
+/// Everything forward kinematics computes for one pose. Sized once from the model; the algorithms never allocate.
+/// One Data per thread.
+template <typename S>
+struct Data {
+  using Matrix3X = Eigen::Matrix<S, 3, Eigen::Dynamic>;
+
+  explicit Data(const Model<S>& model)
+      : world_from_body(model.numBodies()),
+        body_scale(model.numBodies(), Vec3<S>::Ones()),
+        joint_geometric_offset(model.numBodies(), Vec3<S>::Zero()),
+        dof_angular(model.numDofs(), Vec3<S>::Zero()),
+        dof_linear(model.numDofs(), Vec3<S>::Zero()),
+        marker_positions(3, model.numMarkers()),
+        marker_jacobian(3, model.markerJacobianColumns()) {
+    marker_positions.setZero();
+    marker_jacobian.setZero();
+  }
+
+  std::vector<Transform<S>> world_from_body;  ///< pose of each body frame in the world (Z-up)
+  std::vector<Vec3<S>> body_scale;            ///< per-body scale factors used by the last evaluation
+  /// Per joint, the part of its origin's translation in the parent frame that scales with the parent body
+  /// (placement translation plus geometric custom translations), before scaling: d(origin)/d(s_parent) = diag().
+  std::vector<Vec3<S>> joint_geometric_offset;
+  /// Per dof, its spatial Jacobian column in the world frame: the angular velocity of the moved bodies per unit
+  /// coordinate rate and the linear velocity of the (moving) point at the world origin. A point p on a moved body
+  /// moves by dof_linear + dof_angular x p.
+  std::vector<Vec3<S>> dof_angular;
+  std::vector<Vec3<S>> dof_linear;
+  Matrix3X marker_positions;  ///< world positions of the model's markers (3 x markers)
+  /// Compact marker Jacobians d(marker)/dq: marker m owns columns [markerJacobianOffset(m), + supportCoordinates
+  /// (body).size()), one per coordinate on its body's support path (all other columns of its full Jacobian are 0).
+  Matrix3X marker_jacobian;
+};
+
+}  // namespace mmc::kinematics

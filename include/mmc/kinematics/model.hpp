@@ -1,0 +1,430 @@
+// kinematics::Model: the immutable description of an articulated body tree (bodies, joints, coordinates, markers,
+// scale groups), templated on the scalar so it can be cast once to ceres::Jet for automatic differentiation.
+#pragma once
+
+#include <mmc/core/error.hpp>
+#include <mmc/kinematics/axis_function.hpp>
+#include <mmc/kinematics/transform.hpp>
+
+#include <array>
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace mmc::kinematics {
+
+/// How a joint moves its child body relative to the joint frame.
+/// Floating is a Custom joint with three linear translations (x, y, z) followed by three body-fixed rotations
+/// (about x, then y, then z) on six consecutive coordinates.
+enum class JointType { Fixed, Revolute, Prismatic, Floating, Custom };
+
+inline const char* toString(JointType type) {
+  switch (type) {
+    case JointType::Fixed: return "fixed";
+    case JointType::Revolute: return "revolute";
+    case JointType::Prismatic: return "prismatic";
+    case JointType::Floating: return "floating";
+    case JointType::Custom: return "custom";
+  }
+  return "?";
+}
+
+/// One transform axis of a custom joint: a rotation about, or a translation along, `axis` (unit, in the joint
+/// frame) by `function(q[coordinate])`; coordinate -1 means the function is a constant.
+template <typename S>
+struct CustomAxis {
+  Vec3<S> axis = Vec3<S>::UnitX();
+  int coordinate = -1;
+  AxisFunction<S> function = AxisFunction<S>::constant(S(0));
+
+  template <typename T>
+  CustomAxis<T> cast() const {
+    return {axis.template cast<T>(), coordinate, function.template cast<T>()};
+  }
+};
+
+/// A joint connects body i (its child, same index) to its parent body. The child frame is
+///   parent_from_child = parent_from_joint * motion(q),
+/// where parent_from_joint is the joint's placement in the parent body and motion(q) is
+///   fixed: identity; revolute: rotation about `axis` by motion_function(q[coordinate]);
+///   prismatic: translation along `axis` by motion_function(q[coordinate]);
+///   custom / floating: [R1 R2 R3, p] with R_k = rotation about rotations[k].axis by its function (body-fixed,
+///   successive, as OpenSim's CustomJoint) and p = sum_k translations[k].function * translations[k].axis
+///   (in the joint frame), i.e. translate first, then rotate.
+/// Scaling: the parent body's scale s (per axis of the parent body frame) scales the placement translation and the
+/// custom translations whose function is a constant or a spline (geometry, e.g. the knee's spline translations);
+/// translations that are linear in a coordinate (pelvis_tx, prismatic joints) are coordinates and are not scaled.
+/// A mimic joint (URDF) is a revolute or prismatic joint whose motion_function is linear in another coordinate.
+template <typename S>
+struct Joint {
+  std::string name;
+  JointType type = JointType::Fixed;
+  int parent = -1;  ///< parent body index, -1 for the world
+  Transform<S> parent_from_joint;
+  Vec3<S> axis = Vec3<S>::UnitZ();  ///< revolute / prismatic axis (unit, joint frame)
+  int coordinate = -1;              ///< revolute / prismatic: the driving coordinate
+  AxisFunction<S> motion_function = AxisFunction<S>::identity();
+  std::array<CustomAxis<S>, 3> rotations;     ///< custom / floating
+  std::array<CustomAxis<S>, 3> translations;  ///< custom / floating
+
+  // Derived, for fast paths.
+  int axis_index = -1;                     ///< 0, 1, 2 when `axis` is +X, +Y, +Z; -1 otherwise
+  bool placement_rotation_identity = false;
+
+  static Joint fixed(const Transform<S>& parent_from_joint) {
+    Joint j;
+    j.type = JointType::Fixed;
+    j.parent_from_joint = parent_from_joint;
+    return j;
+  }
+  static Joint revolute(const Transform<S>& parent_from_joint, const Vec3<S>& axis, int coordinate,
+                        const AxisFunction<S>& motion = AxisFunction<S>::identity()) {
+    Joint j;
+    j.type = JointType::Revolute;
+    j.parent_from_joint = parent_from_joint;
+    j.axis = axis;
+    j.coordinate = coordinate;
+    j.motion_function = motion;
+    return j;
+  }
+  static Joint prismatic(const Transform<S>& parent_from_joint, const Vec3<S>& axis, int coordinate,
+                         const AxisFunction<S>& motion = AxisFunction<S>::identity()) {
+    Joint j = revolute(parent_from_joint, axis, coordinate, motion);
+    j.type = JointType::Prismatic;
+    return j;
+  }
+  /// Six coordinates starting at `first_coordinate`: tx, ty, tz (joint frame), then rx, ry, rz (body-fixed X-Y-Z).
+  static Joint floating(const Transform<S>& parent_from_joint, int first_coordinate) {
+    Joint j;
+    j.type = JointType::Floating;
+    j.parent_from_joint = parent_from_joint;
+    for (int k = 0; k < 3; ++k) {
+      j.translations[k] = {Vec3<S>::Unit(k), first_coordinate + k, AxisFunction<S>::identity()};
+      j.rotations[k] = {Vec3<S>::Unit(k), first_coordinate + 3 + k, AxisFunction<S>::identity()};
+    }
+    return j;
+  }
+  static Joint custom(const Transform<S>& parent_from_joint, const std::array<CustomAxis<S>, 3>& rotations,
+                      const std::array<CustomAxis<S>, 3>& translations) {
+    Joint j;
+    j.type = JointType::Custom;
+    j.parent_from_joint = parent_from_joint;
+    j.rotations = rotations;
+    j.translations = translations;
+    return j;
+  }
+
+  bool isCustom() const { return type == JointType::Custom || type == JointType::Floating; }
+
+  template <typename T>
+  Joint<T> cast() const {
+    Joint<T> j;
+    j.name = name;
+    j.type = type;
+    j.parent = parent;
+    j.parent_from_joint = parent_from_joint.template cast<T>();
+    j.axis = axis.template cast<T>();
+    j.coordinate = coordinate;
+    j.motion_function = motion_function.template cast<T>();
+    for (int k = 0; k < 3; ++k) {
+      j.rotations[k] = rotations[k].template cast<T>();
+      j.translations[k] = translations[k].template cast<T>();
+    }
+    j.axis_index = axis_index;
+    j.placement_rotation_identity = placement_rotation_identity;
+    return j;
+  }
+};
+
+/// A generalised coordinate: radians for rotations, metres for translations.
+template <typename S>
+struct Coordinate {
+  std::string name;
+  S default_value = S(0);
+  S lower = S(-INFINITY);
+  S upper = S(INFINITY);
+  bool locked = false;
+  bool rotational = true;
+
+  template <typename T>
+  Coordinate<T> cast() const {
+    return {name, T(default_value), T(lower), T(upper), locked, rotational};
+  }
+};
+
+/// Anatomical markers sit on bony landmarks or are joint centres; tracking markers sit on soft tissue.
+enum class MarkerKind { Anatomical, Tracking };
+
+inline const char* toString(MarkerKind kind) { return kind == MarkerKind::Anatomical ? "anatomical" : "tracking"; }
+
+/// A point fixed on a body: `offset` is in the body frame (metres, before scaling).
+template <typename S>
+struct Marker {
+  std::string name;
+  int body = -1;
+  Vec3<S> offset = Vec3<S>::Zero();
+  MarkerKind kind = MarkerKind::Anatomical;
+  S weight = S(1);
+
+  template <typename T>
+  Marker<T> cast() const {
+    return {name, body, offset.template cast<T>(), kind, T(weight)};
+  }
+};
+
+/// One (joint, coordinate) pair: a column of the joint Jacobian. A custom joint whose axes are all driven by one
+/// coordinate (the knee) has one dof; a floating joint has six.
+struct Dof {
+  int joint = -1;
+  int coordinate = -1;
+};
+
+/// Where a dof on a body's support path lands in that body's compact Jacobian.
+struct SupportEntry {
+  int dof = -1;
+  int column = -1;     ///< index into Model::supportCoordinates(body)
+  bool first = false;  ///< the first dof writing this column (assigns rather than accumulates)
+};
+
+/// The body tree. Bodies are in topological order: body i is attached by joint i to joints[i].parent < i (or the
+/// world). Build it with addCoordinate / addBody / addMarker / setScaleGroup, then treat it as immutable; evaluate it
+/// with a Data and the free functions of forward_kinematics.hpp.
+template <typename S>
+class Model {
+ public:
+  using Scalar = S;
+
+  int numBodies() const { return static_cast<int>(body_names_.size()); }
+  int numCoordinates() const { return static_cast<int>(coordinates_.size()); }
+  int numMarkers() const { return static_cast<int>(markers_.size()); }
+  int numScaleGroups() const { return static_cast<int>(scale_group_names_.size()); }
+  int numDofs() const { return static_cast<int>(dofs_.size()); }
+
+  const std::string& bodyName(int body) const { return body_names_.at(body); }
+  const Joint<S>& joint(int body) const { return joints_.at(body); }
+  const std::vector<Joint<S>>& joints() const { return joints_; }
+  const Coordinate<S>& coordinate(int index) const { return coordinates_.at(index); }
+  const std::vector<Coordinate<S>>& coordinates() const { return coordinates_; }
+  const Marker<S>& marker(int index) const { return markers_.at(index); }
+  const std::vector<Marker<S>>& markers() const { return markers_; }
+  const std::vector<Dof>& dofs() const { return dofs_; }
+  int firstDof(int joint) const { return joint_first_dof_.at(joint); }
+  int numJointDofs(int joint) const { return joint_num_dofs_.at(joint); }
+  const std::string& scaleGroupName(int group) const { return scale_group_names_.at(group); }
+  /// The scale group of a body, -1 when the body is not scaled (massless links, the world's children).
+  int scaleGroup(int body) const { return body_scale_group_.at(body); }
+  /// The distinct coordinates that move a body (those of the joints from the root to it), in path order.
+  const std::vector<int>& supportCoordinates(int body) const { return support_coordinates_.at(body); }
+  const std::vector<SupportEntry>& supportDofs(int body) const { return support_dofs_.at(body); }
+  /// Offset of a marker's block in Data::marker_jacobian (3 x supportCoordinates(body).size() columns).
+  int markerJacobianOffset(int marker) const { return marker_jacobian_offset_.at(marker); }
+  int markerJacobianColumns() const { return marker_jacobian_columns_; }
+
+  /// Index of a body / coordinate / marker / scale group by name, or -1.
+  int findBody(const std::string& name) const { return find(body_names_, name); }
+  int findCoordinate(const std::string& name) const {
+    for (int i = 0; i < numCoordinates(); ++i)
+      if (coordinates_[i].name == name) return i;
+    return -1;
+  }
+  int findMarker(const std::string& name) const {
+    for (int i = 0; i < numMarkers(); ++i)
+      if (markers_[i].name == name) return i;
+    return -1;
+  }
+  int findScaleGroup(const std::string& name) const { return find(scale_group_names_, name); }
+
+  /// Default coordinate values (the model's neutral pose).
+  VecX<S> defaultCoordinates() const {
+    VecX<S> q(numCoordinates());
+    for (int i = 0; i < numCoordinates(); ++i) q[i] = coordinates_[i].default_value;
+    return q;
+  }
+
+  Coordinate<S>& mutableCoordinate(int index) { return coordinates_.at(index); }
+
+  int addCoordinate(const Coordinate<S>& coordinate) {
+    check(!coordinate.name.empty(), "Model::addCoordinate", "a coordinate needs a name");
+    check(findCoordinate(coordinate.name) < 0, "Model::addCoordinate", "coordinate '", coordinate.name,
+          "' already exists");
+    check(!(coordinate.lower > coordinate.upper), "Model::addCoordinate", "coordinate '", coordinate.name,
+          "': lower limit above upper limit");
+    coordinates_.push_back(coordinate);
+    return numCoordinates() - 1;
+  }
+
+  /// Adds body `name` attached by `joint` (whose `parent` must be an existing body or -1). Returns its index.
+  int addBody(const std::string& name, Joint<S> joint) {
+    const std::string where = "Model::addBody('" + name + "')";
+    check(!name.empty(), "Model::addBody", "a body needs a name");
+    check(findBody(name) < 0, where, "body already exists");
+    check(joint.parent >= -1 && joint.parent < numBodies(), where, "parent body index ", joint.parent,
+          " is not an existing body (bodies must be added parent first)");
+    if (joint.name.empty()) joint.name = name + "_joint";
+    auto checkCoordinate = [&](int c, bool allow_none) {
+      check((allow_none && c == -1) || (c >= 0 && c < numCoordinates()), where, "joint '", joint.name,
+            "' refers to coordinate ", c, " but the model has ", numCoordinates());
+    };
+    auto normalized = [&](Vec3<S> a) {
+      using std::sqrt;
+      const S n = sqrt(a.squaredNorm());
+      check(n > S(1e-12), where, "joint '", joint.name, "' has a zero axis");
+      return Vec3<S>(a / n);
+    };
+    if (joint.type == JointType::Revolute || joint.type == JointType::Prismatic) {
+      checkCoordinate(joint.coordinate, false);
+      joint.axis = normalized(joint.axis);
+      joint.axis_index = -1;
+      for (int k = 0; k < 3; ++k)
+        if (joint.axis == Vec3<S>::Unit(k)) joint.axis_index = k;
+      if (joint.type == JointType::Revolute && joint.motion_function.isIdentity())
+        coordinates_[joint.coordinate].rotational = true;
+      if (joint.type == JointType::Prismatic && joint.motion_function.isIdentity())
+        coordinates_[joint.coordinate].rotational = false;
+    } else if (joint.isCustom()) {
+      for (auto& a : joint.rotations) {
+        checkCoordinate(a.coordinate, true);
+        a.axis = normalized(a.axis);
+      }
+      for (auto& a : joint.translations) {
+        checkCoordinate(a.coordinate, true);
+        a.axis = normalized(a.axis);
+        if (a.coordinate >= 0 && a.function.kind == AxisFunction<S>::Kind::Linear && a.function.isIdentity())
+          coordinates_[a.coordinate].rotational = false;
+      }
+    }
+    joint.placement_rotation_identity = joint.parent_from_joint.R == Mat3<S>::Identity();
+    body_names_.push_back(name);
+    joints_.push_back(joint);
+    body_scale_group_.push_back(-1);
+    rebuildDerived();
+    return numBodies() - 1;
+  }
+
+  int addMarker(const Marker<S>& marker) {
+    check(!marker.name.empty(), "Model::addMarker", "a marker needs a name");
+    check(findMarker(marker.name) < 0, "Model::addMarker", "marker '", marker.name, "' already exists");
+    check(marker.body >= 0 && marker.body < numBodies(), "Model::addMarker", "marker '", marker.name,
+          "' is on body ", marker.body, " but the model has ", numBodies(), " bodies");
+    markers_.push_back(marker);
+    rebuildMarkerLayout();
+    return numMarkers() - 1;
+  }
+  void clearMarkers() {
+    markers_.clear();
+    rebuildMarkerLayout();
+  }
+
+  /// Puts `bodies` in scale group `name` (created when new). A body belongs to at most one group.
+  int setScaleGroup(const std::string& name, const std::vector<int>& bodies) {
+    int g = findScaleGroup(name);
+    if (g < 0) {
+      scale_group_names_.push_back(name);
+      g = numScaleGroups() - 1;
+    }
+    for (int b : bodies) {
+      check(b >= 0 && b < numBodies(), "Model::setScaleGroup", "scale group '", name, "': body index ", b,
+            " does not exist");
+      body_scale_group_[b] = g;
+    }
+    return g;
+  }
+  /// One scale group per body, named after it (the default for models without a scale-group file).
+  void setOneScaleGroupPerBody(const std::vector<int>& bodies) {
+    for (int b : bodies) setScaleGroup(body_names_[b], {b});
+  }
+
+  /// The same model with scalar type T (ceres::Jet for autodiff); cast once, not per evaluation.
+  template <typename T>
+  Model<T> cast() const {
+    Model<T> m;
+    m.body_names_ = body_names_;
+    for (const auto& j : joints_) m.joints_.push_back(j.template cast<T>());
+    for (const auto& c : coordinates_) m.coordinates_.push_back(c.template cast<T>());
+    for (const auto& mk : markers_) m.markers_.push_back(mk.template cast<T>());
+    m.scale_group_names_ = scale_group_names_;
+    m.body_scale_group_ = body_scale_group_;
+    m.dofs_ = dofs_;
+    m.joint_first_dof_ = joint_first_dof_;
+    m.joint_num_dofs_ = joint_num_dofs_;
+    m.support_coordinates_ = support_coordinates_;
+    m.support_dofs_ = support_dofs_;
+    m.marker_jacobian_offset_ = marker_jacobian_offset_;
+    m.marker_jacobian_columns_ = marker_jacobian_columns_;
+    return m;
+  }
+
+ private:
+  template <typename T>
+  friend class Model;
+
+  static int find(const std::vector<std::string>& names, const std::string& name) {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == name) return static_cast<int>(i);
+    return -1;
+  }
+
+  // Dofs and support paths of the newest body (the others are unchanged by adding a leaf).
+  void rebuildDerived() {
+    const int b = numBodies() - 1;
+    const Joint<S>& j = joints_[b];
+    joint_first_dof_.push_back(numDofs());
+    std::vector<int> coords;
+    auto addCoordinate = [&](int c) {
+      if (c < 0) return;
+      for (int existing : coords)
+        if (existing == c) return;
+      coords.push_back(c);
+    };
+    if (j.type == JointType::Revolute || j.type == JointType::Prismatic) addCoordinate(j.coordinate);
+    if (j.isCustom()) {
+      for (const auto& a : j.translations) addCoordinate(a.coordinate);
+      for (const auto& a : j.rotations) addCoordinate(a.coordinate);
+    }
+    for (int c : coords) dofs_.push_back({b, c});
+    joint_num_dofs_.push_back(static_cast<int>(coords.size()));
+
+    std::vector<int> support = j.parent >= 0 ? support_coordinates_[j.parent] : std::vector<int>();
+    std::vector<SupportEntry> entries = j.parent >= 0 ? support_dofs_[j.parent] : std::vector<SupportEntry>();
+    for (int k = 0; k < joint_num_dofs_[b]; ++k) {
+      const int dof = joint_first_dof_[b] + k;
+      const int c = dofs_[dof].coordinate;
+      int column = -1;
+      for (std::size_t i = 0; i < support.size(); ++i)
+        if (support[i] == c) column = static_cast<int>(i);
+      const bool first = column < 0;
+      if (first) {
+        support.push_back(c);
+        column = static_cast<int>(support.size()) - 1;
+      }
+      entries.push_back({dof, column, first});
+    }
+    support_coordinates_.push_back(std::move(support));
+    support_dofs_.push_back(std::move(entries));
+  }
+
+  void rebuildMarkerLayout() {
+    marker_jacobian_offset_.clear();
+    marker_jacobian_columns_ = 0;
+    for (const auto& m : markers_) {
+      marker_jacobian_offset_.push_back(marker_jacobian_columns_);
+      marker_jacobian_columns_ += static_cast<int>(support_coordinates_[m.body].size());
+    }
+  }
+
+  std::vector<std::string> body_names_;
+  std::vector<Joint<S>> joints_;
+  std::vector<Coordinate<S>> coordinates_;
+  std::vector<Marker<S>> markers_;
+  std::vector<std::string> scale_group_names_;
+  std::vector<int> body_scale_group_;
+  std::vector<Dof> dofs_;
+  std::vector<int> joint_first_dof_;
+  std::vector<int> joint_num_dofs_;
+  std::vector<std::vector<int>> support_coordinates_;
+  std::vector<std::vector<SupportEntry>> support_dofs_;
+  std::vector<int> marker_jacobian_offset_;
+  int marker_jacobian_columns_ = 0;
+};
+
+}  // namespace mmc::kinematics

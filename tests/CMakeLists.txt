@@ -1,0 +1,22 @@
+# The test executables. Few of them, to keep a full build short: one for the math core and io (mmc_tests),
+# one for code that needs OpenCV (mmc_opencv_tests), plus the packaging tests.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(MMC_CORE_TEST_SOURCES
+  core/test_error.cpp
+  kinematics/test_forward_kinematics.cpp
+)
+mmc_add_test(mmc_tests SOURCES ${MMC_CORE_TEST_SOURCES} LIBS mmc::toml mmc::urdf mmc::ceres)
+
+find_package(OpenCV QUIET COMPONENTS core calib3d)
+if(OpenCV_FOUND)
+  set(MMC_OPENCV_TEST_SOURCES
+    # camera/test_camera_models.cpp
+  )
+  if(MMC_OPENCV_TEST_SOURCES)
+    mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres ${OpenCV_LIBS})
+  endif()
+endif()
+
+add_subdirectory(package)

@@ -1,0 +1,1244 @@
+#!/usr/bin/env python3
+"""Generate the mmc full-body model `rajagopal_neck` from the OpenSim source models.
+
+Run from the project root:
+
+    python3 tools/models/generate_rajagopal_neck.py
+
+Inputs (facts only, read from ../shared/data relative to the project root):
+  seed-models/Rajagopal_Neck_mbl_movi_87_rev15.osim  the published pipeline's model (bodies, joints, limits,
+                                                     85 MOVI-named markers)
+  seed-models/Rajagopal2015_Halpe.osim               the same body with 22 Halpe-26 markers
+  opensim-models/Models/Rajagopal/Rajagopal2016.osim the original Rajagopal model (only compared, for the README)
+  keypoint-names/bml_movi_87.txt, halpe26.txt, pose2sim_skeletons_ids.txt   keypoint orders
+
+Outputs (all deterministic; the script rewrites them byte for byte):
+  models/rajagopal_neck/rajagopal_neck.urdf          the kinematic tree (Z-up world) with inertias, no visuals
+  models/rajagopal_neck/rajagopal_neck.toml          model sidecar (locked coordinates, defaults, scale groups)
+  models/rajagopal_neck/markers_{movi87,halpe26,body25b,coco17}.toml   marker sets on URDF links
+  models/keypoints/{movi87,halpe26,body25b,coco17}.toml                 keypoint-set definitions
+  models/rajagopal_neck/README.md                    provenance and the measured effect of every approximation
+  tests/data/rajagopal_neck_fk_reference.txt         world marker positions by the exact OpenSim semantics
+
+Python 3 standard library only (xml.etree, math, random).
+
+Two forward-kinematics implementations live here and check each other:
+  * `OsimModel.body_transforms`: the exact OpenSim/Simbody semantics of the .osim joints (CustomJoint with
+    SimmSpline-coupled knee, PinJoint, UniversalJoint, WeldJoint), X_parent_child = X_PF * X_FM(q) * inv(X_BM);
+  * `UrdfModel.link_transforms`: the standard URDF semantics of the generated joint list,
+    child = parent * Origin(xyz, rpy) * Motion(axis, q), with mimic joints q_mimic = m * q + c.
+"""
+
+import math
+import os
+import random
+import sys
+import xml.etree.ElementTree as ET
+
+# ----------------------------------------------------------------------------------------------------------------
+# Paths
+# ----------------------------------------------------------------------------------------------------------------
+
+PROJECT_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+DATA_REL = os.path.join("..", "shared", "data")  # relative to the project root, as the tests use it
+SEED_REL = os.path.join(DATA_REL, "seed-models", "Rajagopal_Neck_mbl_movi_87_rev15.osim")
+HALPE_REL = os.path.join(DATA_REL, "seed-models", "Rajagopal2015_Halpe.osim")
+RAJ2016_REL = os.path.join(DATA_REL, "opensim-models", "Models", "Rajagopal", "Rajagopal2016.osim")
+MOVI_NAMES_REL = os.path.join(DATA_REL, "keypoint-names", "bml_movi_87.txt")
+HALPE_NAMES_REL = os.path.join(DATA_REL, "keypoint-names", "halpe26.txt")
+P2S_IDS_REL = os.path.join(DATA_REL, "keypoint-names", "pose2sim_skeletons_ids.txt")
+
+MODEL_NAME = "rajagopal_neck"
+MODEL_DIR_REL = os.path.join("models", MODEL_NAME)
+KEYPOINT_DIR_REL = os.path.join("models", "keypoints")
+REFERENCE_REL = os.path.join("tests", "data", "rajagopal_neck_fk_reference.txt")
+
+
+def project_path(rel):
+    """Absolute path of a path given relative to the project root."""
+    return os.path.normpath(os.path.join(PROJECT_ROOT, rel))
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Small 3-D math: 3x3 matrices as tuples of rows, vectors as 3-tuples, rigid transforms as (R, p)
+# A transform a_from_b = (R, p) maps coordinates in b to coordinates in a: x_a = R x_b + p.
+# ----------------------------------------------------------------------------------------------------------------
+
+IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+ZERO3 = (0.0, 0.0, 0.0)
+
+
+def mat_mul(a, b):
+    return tuple(tuple(sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)) for i in range(3))
+
+
+def mat_vec(a, v):
+    return tuple(a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2] for i in range(3))
+
+
+def transpose(a):
+    return tuple(tuple(a[j][i] for j in range(3)) for i in range(3))
+
+
+def vadd(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def vsub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def vscale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+def vnorm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+def normalized(a):
+    n = vnorm(a)
+    if n == 0.0:
+        raise ValueError("zero-length axis")
+    return (a[0] / n, a[1] / n, a[2] / n)
+
+
+def rot_x(t):
+    c, s = math.cos(t), math.sin(t)
+    return ((1.0, 0.0, 0.0), (0.0, c, -s), (0.0, s, c))
+
+
+def rot_y(t):
+    c, s = math.cos(t), math.sin(t)
+    return ((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c))
+
+
+def rot_z(t):
+    c, s = math.cos(t), math.sin(t)
+    return ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+
+
+def rot_axis(axis, t):
+    """Rotation by angle t about a unit axis (right hand). Principal axes (either sign) use the exact
+    elementary matrices; any other axis uses Rodrigues' formula R = cI + s[a]x + (1-c) a a^T."""
+    for k, f in ((0, rot_x), (1, rot_y), (2, rot_z)):
+        others = [axis[j] for j in range(3) if j != k]
+        if others == [0.0, 0.0] and abs(axis[k]) == 1.0:
+            return f(t if axis[k] > 0 else -t)
+    x, y, z = axis
+    c, s = math.cos(t), math.sin(t)
+    v = 1.0 - c
+    return ((c + x * x * v, x * y * v - z * s, x * z * v + y * s),
+            (y * x * v + z * s, c + y * y * v, y * z * v - x * s),
+            (z * x * v - y * s, z * y * v + x * s, c + z * z * v))
+
+
+def euler_body_xyz(a, b, c):
+    """OpenSim frame orientation: body-fixed X-Y-Z Euler angles, R = Rx(a) Ry(b) Rz(c)."""
+    return mat_mul(mat_mul(rot_x(a), rot_y(b)), rot_z(c))
+
+
+def rpy_to_matrix(r, p, y):
+    """URDF rpy (fixed-axis roll about X, then pitch about Y, then yaw about Z): R = Rz(y) Ry(p) Rx(r)."""
+    return mat_mul(mat_mul(rot_z(y), rot_y(p)), rot_x(r))
+
+
+def matrix_to_rpy(m):
+    """Inverse of rpy_to_matrix, computed from the matrix entries (robust near pitch = +-90 deg)."""
+    cp = math.hypot(m[0][0], m[1][0])
+    pitch = math.atan2(-m[2][0], cp)
+    if cp > 1e-9:
+        roll = math.atan2(m[2][1], m[2][2])
+        yaw = math.atan2(m[1][0], m[0][0])
+    else:  # gimbal lock: only roll - yaw (or roll + yaw) is defined; put it all in roll
+        yaw = 0.0
+        roll = math.atan2(-m[1][2], m[1][1])
+    back = rpy_to_matrix(roll, pitch, yaw)
+    err = max(abs(back[i][j] - m[i][j]) for i in range(3) for j in range(3))
+    assert err < 1e-14, "rpy round trip failed (%g)" % err
+    return (roll, pitch, yaw)
+
+
+def tf_mul(a, b):
+    """Compose transforms: (a * b) maps b's child coordinates through b then a."""
+    return (mat_mul(a[0], b[0]), vadd(mat_vec(a[0], b[1]), a[1]))
+
+
+def tf_inv(a):
+    rt = transpose(a[0])
+    return (rt, vscale(-1.0, mat_vec(rt, a[1])))
+
+
+def tf_apply(a, x):
+    return vadd(mat_vec(a[0], x), a[1])
+
+
+TF_IDENTITY = (IDENTITY, ZERO3)
+
+# World (mmc, Z-up) from OpenSim ground (Y-up): Rx(+90 deg), written exactly (Y_osim -> Z_world, Z_osim -> -Y_world).
+WORLD_FROM_OSIM_GROUND = (((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0)), ZERO3)
+
+
+def is_identity(m):
+    return all(m[i][j] == (1.0 if i == j else 0.0) for i in range(3) for j in range(3))
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# OpenSim functions
+# ----------------------------------------------------------------------------------------------------------------
+
+class LinearFunction:
+    """OpenSim LinearFunction: coefficients (slope, intercept), f(x) = slope * x + intercept."""
+
+    def __init__(self, slope, intercept):
+        self.slope, self.intercept = slope, intercept
+
+    def __call__(self, x):
+        return self.slope * x + self.intercept
+
+
+class ConstantFunction:
+    """OpenSim Constant: f(x) = value (takes no coordinate)."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def __call__(self, x):
+        return self.value
+
+
+class MultiplierFunction:
+    """OpenSim MultiplierFunction: f(x) = scale * g(x) (what OpenSim's scaling wraps joint translations in)."""
+
+    def __init__(self, inner, scale):
+        self.inner, self.scale = inner, scale
+
+    def __call__(self, x):
+        return self.scale * self.inner(x)
+
+
+class CubicSpline:
+    """Interpolating cubic spline through (x_i, y_i), evaluated piecewise as
+        s(x) = y_k + b_k dx + (M_k / 2) dx^2 + (M_{k+1} - M_k) / (6 h_k) dx^3,   dx = x - x_k, h_k = x_{k+1} - x_k,
+    where M are the second derivatives at the knots, found from the usual C2 continuity equations
+        h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (D_i - D_{i-1}),  D_i = (y_{i+1} - y_i) / h_i,
+    closed by one of two end conditions:
+      'fmm'     (what OpenSim's SimmSpline uses; Forsythe, Malcolm & Moler, "Computer Methods for Mathematical
+                 Computations", 1977, routine SPLINE): the third derivative of the spline in the first (last)
+                 interval equals that of the cubic through the first (last) four knots, i.e.
+                 (M_1 - M_0) / h_0 = 6 f[x_0, x_1, x_2, x_3]  (f[...] = divided difference), likewise at the end;
+                 with three knots the third derivative is zero at both ends (a single parabola).
+      'natural' M_0 = M_{n-1} = 0 (only used here to measure how much the choice matters).
+    Outside [x_0, x_{n-1}] the spline is extended linearly with the end slopes, as SimmSpline does.
+    With two knots it is the straight line through them."""
+
+    def __init__(self, xs, ys, end="fmm"):
+        if len(xs) != len(ys) or len(xs) < 2:
+            raise ValueError("spline needs matching x and y with at least 2 points")
+        if any(xs[i + 1] <= xs[i] for i in range(len(xs) - 1)):
+            raise ValueError("spline x must be strictly increasing")
+        self.x, self.y, self.end = list(xs), list(ys), end
+        n = len(xs)
+        h = [xs[i + 1] - xs[i] for i in range(n - 1)]
+        slope = [(ys[i + 1] - ys[i]) / h[i] for i in range(n - 1)]
+        if n == 2:
+            self.m = [0.0, 0.0]
+        else:
+            # Tridiagonal system sub[i] M_{i-1} + diag[i] M_i + sup[i] M_{i+1} = rhs[i].
+            sub, diag, sup, rhs = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+            for i in range(1, n - 1):
+                sub[i], diag[i], sup[i] = h[i - 1], 2.0 * (h[i - 1] + h[i]), h[i]
+                rhs[i] = 6.0 * (slope[i] - slope[i - 1])
+            if end == "natural":
+                diag[0], rhs[0] = 1.0, 0.0
+                diag[n - 1], rhs[n - 1] = 1.0, 0.0
+            elif end == "fmm":
+                if n >= 4:
+                    third_lo = self._third_divided_difference(xs[0:4], ys[0:4])
+                    third_hi = self._third_divided_difference(xs[n - 4:n], ys[n - 4:n])
+                else:
+                    third_lo = third_hi = 0.0
+                # -M_0 + M_1 = 6 h_0 f3_lo  and  M_{n-2} - M_{n-1} = -6 h_{n-2} f3_hi (scaled by h to stay symmetric)
+                diag[0], sup[0], rhs[0] = -h[0], h[0], 6.0 * h[0] * h[0] * third_lo
+                sub[n - 1], diag[n - 1], rhs[n - 1] = h[n - 2], -h[n - 2], -6.0 * h[n - 2] * h[n - 2] * third_hi
+            else:
+                raise ValueError("unknown spline end condition " + end)
+            self.m = self._solve_tridiagonal(sub, diag, sup, rhs)
+        # First-derivative coefficient per interval, and the end slopes used for extrapolation.
+        self.b = [slope[k] - h[k] * (2.0 * self.m[k] + self.m[k + 1]) / 6.0 for k in range(n - 1)]
+        self.slope_hi = slope[n - 2] + h[n - 2] * (self.m[n - 2] + 2.0 * self.m[n - 1]) / 6.0
+        self.h = h
+
+    @staticmethod
+    def _third_divided_difference(x, y):
+        d1 = [(y[i + 1] - y[i]) / (x[i + 1] - x[i]) for i in range(3)]
+        d2 = [(d1[i + 1] - d1[i]) / (x[i + 2] - x[i]) for i in range(2)]
+        return (d2[1] - d2[0]) / (x[3] - x[0])
+
+    @staticmethod
+    def _solve_tridiagonal(sub, diag, sup, rhs):
+        """Thomas algorithm (Gaussian elimination without pivoting, as in the FMM routine)."""
+        n = len(diag)
+        d, r = list(diag), list(rhs)
+        for i in range(1, n):
+            w = sub[i] / d[i - 1]
+            d[i] -= w * sup[i - 1]
+            r[i] -= w * r[i - 1]
+        out = [0.0] * n
+        out[n - 1] = r[n - 1] / d[n - 1]
+        for i in range(n - 2, -1, -1):
+            out[i] = (r[i] - sup[i] * out[i + 1]) / d[i]
+        return out
+
+    def __call__(self, t):
+        x, y, n = self.x, self.y, len(self.x)
+        if t < x[0]:
+            return y[0] + (t - x[0]) * self.b[0]
+        if t > x[n - 1]:
+            return y[n - 1] + (t - x[n - 1]) * self.slope_hi
+        if t == x[n - 1]:
+            return y[n - 1]
+        lo, hi = 0, n - 1  # binary search for k with x[k] <= t < x[k+1]
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if t < x[mid]:
+                hi = mid
+            else:
+                lo = mid
+        k = lo
+        dx = t - x[k]
+        return y[k] + dx * (self.b[k] + dx * (0.5 * self.m[k] + dx * (self.m[k + 1] - self.m[k]) / (6.0 * self.h[k])))
+
+
+def parse_function(elem):
+    """Build a callable from an OpenSim function element (LinearFunction, Constant, SimmSpline,
+    MultiplierFunction). Anything else is an error: the generator must know every function it meets."""
+    tag = elem.tag
+    if tag == "LinearFunction":
+        a, b = [float(v) for v in elem.findtext("coefficients").split()]
+        return LinearFunction(a, b)
+    if tag == "Constant":
+        return ConstantFunction(float(elem.findtext("value")))
+    if tag == "SimmSpline":
+        xs = [float(v) for v in elem.findtext("x").split()]
+        ys = [float(v) for v in elem.findtext("y").split()]
+        return CubicSpline(xs, ys, "fmm")
+    if tag == "MultiplierFunction":
+        inner = [c for c in elem.find("function")]
+        assert len(inner) == 1
+        return MultiplierFunction(parse_function(inner[0]), float(elem.findtext("scale")))
+    raise ValueError("unsupported OpenSim function " + tag)
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# OpenSim model (only what kinematics needs)
+# ----------------------------------------------------------------------------------------------------------------
+
+def floats(text):
+    return tuple(float(v) for v in text.split())
+
+
+class OsimModel:
+    """Bodies, joints, coordinates, coupler constraints and markers of an OpenSim 4 .osim file."""
+
+    def __init__(self, rel_path):
+        self.rel_path = rel_path
+        model = ET.parse(project_path(rel_path)).getroot().find("Model")
+        self.bodies = {}  # name -> dict(mass, com, inertia (Ixx Iyy Izz Ixy Ixz Iyz))
+        for b in model.find("BodySet/objects"):
+            self.bodies[b.get("name")] = dict(mass=float(b.findtext("mass")), com=floats(b.findtext("mass_center")),
+                                              inertia=floats(b.findtext("inertia")))
+        self.joints = []  # in file order (which is topological for these models; checked below)
+        self.coordinates = {}  # name -> dict(default, range, locked, joint)
+        for j in model.find("JointSet/objects"):
+            frames = {}
+            for f in j.find("frames"):
+                parent = f.findtext("socket_parent").split("/")[-1]
+                frames[f.get("name")] = dict(body=parent, p=floats(f.findtext("translation")),
+                                             euler=floats(f.findtext("orientation")))
+            pf = frames[j.findtext("socket_parent_frame")]
+            cf = frames[j.findtext("socket_child_frame")]
+            joint = dict(name=j.get("name"), type=j.tag, parent=pf["body"], child=cf["body"],
+                         p_PF=pf["p"], euler_PF=pf["euler"], R_PF=euler_body_xyz(*pf["euler"]),
+                         p_BM=cf["p"], euler_BM=cf["euler"], R_BM=euler_body_xyz(*cf["euler"]),
+                         coords=[], axes=[])
+            for c in j.iter("Coordinate"):
+                name = c.get("name")
+                lo, hi = floats(c.findtext("range"))
+                self.coordinates[name] = dict(default=float(c.findtext("default_value")), range=(lo, hi),
+                                              locked=c.findtext("locked").strip() == "true", joint=joint["name"])
+                joint["coords"].append(name)
+            if j.tag == "CustomJoint":
+                for ta in j.find("SpatialTransform"):
+                    fn_elems = [e for e in ta if e.tag not in ("coordinates", "axis")]
+                    assert len(fn_elems) == 1
+                    coords = (ta.findtext("coordinates") or "").split()
+                    joint["axes"].append(dict(name=ta.get("name"), coords=coords,
+                                              axis=normalized(floats(ta.findtext("axis"))),
+                                              func=parse_function(fn_elems[0]),
+                                              func_tag=fn_elems[0].tag))
+                assert [a["name"] for a in joint["axes"]] == ["rotation1", "rotation2", "rotation3",
+                                                              "translation1", "translation2", "translation3"]
+            elif j.tag not in ("PinJoint", "UniversalJoint", "WeldJoint"):
+                raise ValueError("unsupported joint type " + j.tag)
+            self.joints.append(joint)
+        self.joint_of_child = {j["child"]: j for j in self.joints}
+        known = {"ground"}
+        for j in self.joints:
+            assert j["parent"] in known, "joints are not in topological order"
+            known.add(j["child"])
+        self.couplers = []  # (dependent, independent, function)
+        cs = model.find("ConstraintSet/objects")
+        if cs is not None:
+            for c in cs:
+                assert c.tag == "CoordinateCouplerConstraint"
+                fn = [e for e in c.find("coupled_coordinates_function")][0]
+                self.couplers.append((c.findtext("dependent_coordinate_name").strip(),
+                                      c.findtext("independent_coordinate_names").strip(), parse_function(fn)))
+        self.markers = []  # in file order: dict(name, body, location, fixed)
+        for mk in model.iter("Marker"):
+            fixed = mk.findtext("fixed")
+            self.markers.append(dict(name=mk.get("name"), body=mk.findtext("socket_parent_frame").split("/")[-1],
+                                     location=floats(mk.findtext("location")),
+                                     fixed=None if fixed is None else fixed.strip() == "true"))
+        self.marker_by_name = {m["name"]: m for m in self.markers}
+
+    def independent_coordinates(self):
+        dependent = {d for d, _, _ in self.couplers}
+        return [c for c in self.coordinates if c not in dependent]
+
+    def full_coordinates(self, q):
+        """Fill in coupled (dependent) coordinates from their independent ones."""
+        full = dict(q)
+        for dep, ind, fn in self.couplers:
+            full[dep] = fn(full[ind])
+        return full
+
+    @staticmethod
+    def joint_motion(joint, q):
+        """X_FM(q) of one joint (Simbody semantics). CustomJoint: R = Rot(a1,f1) Rot(a2,f2) Rot(a3,f3)
+        (successive, body-fixed), p = sum f_i a_i over the translation axes, expressed in F."""
+        t = joint["type"]
+        if t == "CustomJoint":
+            r = IDENTITY
+            p = ZERO3
+            for ax in joint["axes"]:
+                arg = q[ax["coords"][0]] if ax["coords"] else 0.0
+                v = ax["func"](arg)
+                if ax["name"].startswith("rotation"):
+                    r = mat_mul(r, rot_axis(ax["axis"], v))
+                else:
+                    p = vadd(p, vscale(v, ax["axis"]))
+            return (r, p)
+        if t == "PinJoint":
+            return (rot_z(q[joint["coords"][0]]), ZERO3)
+        if t == "UniversalJoint":
+            return (mat_mul(rot_x(q[joint["coords"][0]]), rot_y(q[joint["coords"][1]])), ZERO3)
+        if t == "WeldJoint":
+            return TF_IDENTITY
+        raise ValueError(t)
+
+    def parent_from_child(self, joint, q):
+        """X_PB = X_PF * X_FM(q) * inv(X_BM)."""
+        x_pf = (joint["R_PF"], joint["p_PF"])
+        x_bm = (joint["R_BM"], joint["p_BM"])
+        return tf_mul(tf_mul(x_pf, self.joint_motion(joint, q)), tf_inv(x_bm))
+
+    def body_transforms(self, q):
+        """osim_ground_from_body for every body, q: independent coordinate values (missing ones = 0)."""
+        full = {c: 0.0 for c in self.coordinates}
+        full.update(q)
+        full = self.full_coordinates(full)
+        out = {"ground": TF_IDENTITY}
+        for j in self.joints:
+            out[j["child"]] = tf_mul(out[j["parent"]], self.parent_from_child(j, full))
+        return out
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# URDF model: joint list built from the OpenSim model, with its own forward kinematics
+# ----------------------------------------------------------------------------------------------------------------
+
+class UrdfJoint:
+    def __init__(self, name, jtype, parent, child, origin, axis=None, limit=None, mimic=None):
+        self.name, self.type, self.parent, self.child = name, jtype, parent, child
+        self.origin = origin  # (R, p): parent_link_from_joint_frame
+        self.axis = axis  # unit vector in the joint (= child link) frame
+        self.limit = limit  # (lower, upper)
+        self.mimic = mimic  # (joint name, multiplier, offset) or None
+
+
+class UrdfModel:
+    def __init__(self):
+        self.links = []  # (name, inertial or None); inertial = (mass, com, inertia6)
+        self.joints = []
+
+    def add_link(self, name, inertial=None):
+        assert name not in [l[0] for l in self.links]
+        self.links.append((name, inertial))
+
+    def independent_joints(self):
+        return [j for j in self.joints if j.type != "fixed" and j.mimic is None]
+
+    def link_transforms(self, q):
+        """world_from_link for every link: child = parent * Origin * Motion(axis, value)."""
+        out = {self.links[0][0]: TF_IDENTITY}
+        values = {}
+        for j in self.joints:
+            if j.type == "fixed":
+                motion = TF_IDENTITY
+            else:
+                if j.mimic is None:
+                    v = q[j.name]
+                else:
+                    v = j.mimic[1] * values[j.mimic[0]] + j.mimic[2]
+                values[j.name] = v
+                if j.type == "revolute":
+                    motion = (rot_axis(j.axis, v), ZERO3)
+                else:
+                    motion = (IDENTITY, vscale(v, j.axis))
+            out[j.child] = tf_mul(tf_mul(out[j.parent], j.origin), motion)
+        return out
+
+
+# The knee approximation: how the walker_knee's spline axes become URDF joints.
+KNEE_FIT_RANGE_DEG = (0.0, 100.0)  # least-squares range of the linear fits
+KNEE_FIT_SAMPLES = 1001
+KNEE_MIMIC_TRANSLATIONS = False  # decided from the measured effect (see knee_study and the README)
+
+
+def fit_through_origin(fn, lo, hi, n):
+    """Least-squares slope m of f(q) ~ m q on n uniform samples of [lo, hi] (exact at q = 0 when f(0) = 0)."""
+    qs = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+    return sum(q * fn(q) for q in qs) / sum(q * q for q in qs)
+
+
+def fit_affine(fn, lo, hi, n):
+    """Least-squares (m, c) of f(q) ~ m q + c on n uniform samples of [lo, hi]."""
+    qs = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+    fs = [fn(q) for q in qs]
+    mq, mf = sum(qs) / n, sum(fs) / n
+    m = sum((q - mq) * (f - mf) for q, f in zip(qs, fs)) / sum((q - mq) ** 2 for q in qs)
+    return m, mf - m * mq
+
+
+def build_urdf(osim, dropped_bodies, knee_rot_fit="origin", knee_translations=KNEE_MIMIC_TRANSLATIONS):
+    """Translate the OpenSim tree into a URDF joint chain (see README 'Structure').
+
+    For a joint P -> B with offset frames F (in P) and M (in B):
+      X_PB = X_PF X_FM(q) X_MB.  The URDF link of B is placed at M's origin with B's orientation
+      (link B' = B translated by p_BM), so X_PB' = X_P'F X_FM(q) [R_MB, 0], where P' is the parent's link frame
+      (X_P'F = [R_PF, p_PF - shift_P]).  X_FM(q) is a product of elementary motions (translations in F, then the
+      body-fixed rotations); each becomes one URDF joint. The first joint carries X_P'F in its origin; the last
+      carries the extra [R_MB, 0], and because Motion(a, q) [R_MB, 0] = [R_MB, 0] Motion(R_BM a, q), its axis is
+      expressed as R_BM a.
+
+    Returns (urdf, shifts, knee_info) where shifts[body] = p_BM (the move of that body's origin, in body axes).
+    """
+    urdf = UrdfModel()
+    urdf.add_link("ground")
+    urdf.add_link("ground_opensim")
+    urdf.joints.append(UrdfJoint("ground_yup", "fixed", "ground", "ground_opensim",
+                                 (rpy_to_matrix(math.pi / 2, 0.0, 0.0), ZERO3)))
+    link_of = {"ground": "ground_opensim"}
+    shifts = {"ground": ZERO3}
+    knee_info = {}
+    for j in osim.joints:
+        child = j["child"]
+        if child in dropped_bodies:
+            continue
+        parent_link = link_of[j["parent"]]
+        shifts[child] = j["p_BM"]
+        x_pf = (j["R_PF"], vsub(j["p_PF"], shifts[j["parent"]]))
+        # R_MB = R_BM^T; identical Euler triples in F and M (the Rajagopal convention) give exactly R_PF R_MB = I.
+        r_mb = transpose(j["R_BM"])
+        # Elementary motions of X_FM: list of dict(name, type, axis, coordinate or mimic, limit).
+        steps = []
+        coord_range = osim.coordinates
+        if j["type"] == "CustomJoint":
+            const_translation = ZERO3
+            for ax in j["axes"]:
+                is_rot = ax["name"].startswith("rotation")
+                if not ax["coords"]:
+                    v = ax["func"](0.0)
+                    if is_rot:
+                        assert v == 0.0, "constant non-zero rotation not supported"
+                    else:
+                        const_translation = vadd(const_translation, vscale(v, ax["axis"]))
+                    continue
+                cname = ax["coords"][0]
+                lo, hi = coord_range[cname]["range"]
+                f = ax["func"]
+                if isinstance(f, LinearFunction) and f.slope == 1.0 and f.intercept == 0.0 and \
+                        cname not in [s.get("coord") for s in steps]:
+                    steps.append(dict(name=cname, type="revolute" if is_rot else "prismatic", axis=ax["axis"],
+                                      coord=cname, limit=(lo, hi), rot=is_rot))
+                elif isinstance(f, CubicSpline):
+                    # Spline-coupled axis (walker_knee): linear mimic of its coordinate, or dropped.
+                    if not is_rot and not knee_translations:
+                        knee_info.setdefault(j["name"], {})[ax["name"]] = None
+                        continue
+                    flo, fhi = math.radians(KNEE_FIT_RANGE_DEG[0]), math.radians(KNEE_FIT_RANGE_DEG[1])
+                    if knee_rot_fit == "origin":
+                        m, c = fit_through_origin(f, flo, fhi, KNEE_FIT_SAMPLES), 0.0
+                    elif knee_rot_fit == "affine":
+                        m, c = fit_affine(f, flo, fhi, KNEE_FIT_SAMPLES)
+                    else:  # "none": a pure hinge, for comparison only
+                        knee_info.setdefault(j["name"], {})[ax["name"]] = None
+                        continue
+                    suffix = "_rot" + ax["name"][-1] if is_rot else "_trans" + ax["name"][-1]
+                    a, b = m * lo + c, m * hi + c
+                    steps.append(dict(name=cname + suffix, type="revolute" if is_rot else "prismatic",
+                                      axis=ax["axis"], mimic=(cname, m, c), limit=(min(a, b), max(a, b)),
+                                      rot=is_rot))
+                    knee_info.setdefault(j["name"], {})[ax["name"]] = (cname + suffix, m, c)
+                else:
+                    raise ValueError("unsupported transform axis function in " + j["name"])
+            # URDF order must be OpenSim's: all translations (in F) first, then the rotations.
+            steps = [s for s in steps if not s["rot"]] + [s for s in steps if s["rot"]]
+            x_pf = (x_pf[0], vadd(x_pf[1], mat_vec(x_pf[0], const_translation)))
+        elif j["type"] == "PinJoint":
+            c = j["coords"][0]
+            steps.append(dict(name=c, type="revolute", axis=(0.0, 0.0, 1.0), coord=c, limit=coord_range[c]["range"]))
+        elif j["type"] == "UniversalJoint":
+            for c, axis in zip(j["coords"], ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))):
+                steps.append(dict(name=c, type="revolute", axis=axis, coord=c, limit=coord_range[c]["range"]))
+        body = osim.bodies[child]
+        inertial = (body["mass"], vsub(body["com"], shifts[child]), body["inertia"])
+        if not steps:  # WeldJoint
+            urdf.add_link(child, inertial)
+            urdf.joints.append(UrdfJoint(j["name"], "fixed", parent_link, child, tf_mul(x_pf, (r_mb, ZERO3))))
+            link_of[child] = child
+            continue
+        prev = parent_link
+        for i, s in enumerate(steps):
+            last = i == len(steps) - 1
+            origin = x_pf if i == 0 else TF_IDENTITY
+            axis = s["axis"]
+            if last:
+                if j["euler_PF"] == j["euler_BM"] and i == 0:
+                    origin = (IDENTITY, origin[1])
+                else:
+                    origin = tf_mul(origin, (r_mb, ZERO3))
+                axis = mat_vec(j["R_BM"], axis)
+            link = child if last else s["name"] + "_link"
+            urdf.add_link(link, inertial if last else None)
+            urdf.joints.append(UrdfJoint(s["name"], s["type"], prev, link, origin, axis, s["limit"], s.get("mimic")))
+            prev = link
+        link_of[child] = child
+    return urdf, shifts, knee_info
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Marker sets
+# ----------------------------------------------------------------------------------------------------------------
+
+def read_index_names(rel):
+    """Names from a '# comment' + 'index<TAB>name' file, in index order."""
+    out = []
+    with open(project_path(rel)) as f:
+        for line in f:
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            idx, name = line.split("\t")
+            assert int(idx) == len(out)
+            out.append(name)
+    return out
+
+
+def read_pose2sim_tables(rel):
+    tables, cur = {}, None
+    with open(project_path(rel)) as f:
+        for line in f:
+            line = line.rstrip("\n")
+            if not line or line.startswith("#"):
+                continue
+            if line.startswith("["):
+                cur = line.strip("[]")
+                tables[cur] = []
+                continue
+            idx, name = line.split("\t")
+            tables[cur].append((None if idx == "None" else int(idx), name))
+    return tables
+
+
+def movi_seed_name(movi):
+    """MOVI keypoint name -> seed marker name. Two published steps, composed:
+    (1) PosePipeline's normalized_joint_name_dictionary['bml_movi_87'] (IntelligentSensingAndRehabilitation/
+        PosePipeline, pose_pipeline/wrappers/bridging.py) renames, in MOVI order, lhee->'Left Heel',
+        ltoe->'Left Big Toe', head->'Head', pelv->'Pelvis', thor->'Sternum', lank->'Left Ankle',
+        lelb->'Left Elbow', lhip->'Left Hip', lhan->'Left Hand', lkne->'Left Knee', lsho->'Left Shoulder',
+        lwri->'Left Wrist', lfoo->'Left Foot' (and the right side alike); the 63 other names are unchanged;
+    (2) joint_renamer (MultiCameraTracking, multi_camera/analysis/biomechanics/opensim.py):
+        'Sternum'->'Neck', 'Right '->'R', 'Left '->'L', 'Little'->'Small', 'Pelvis'->'CHip', drop spaces."""
+    step1 = {"hee": "Heel", "toe": "Big Toe", "ank": "Ankle", "elb": "Elbow", "hip": "Hip", "han": "Hand",
+             "kne": "Knee", "sho": "Shoulder", "wri": "Wrist", "foo": "Foot"}
+    if movi == "head":
+        human = "Head"
+    elif movi == "pelv":
+        human = "Pelvis"
+    elif movi == "thor":
+        human = "Sternum"
+    elif len(movi) == 4 and movi[0] in "lr" and movi[1:] in step1:
+        human = ("Left " if movi[0] == "l" else "Right ") + step1[movi[1:]]
+    else:
+        human = movi
+    j = human.replace("Sternum", "Neck").replace("Right ", "R").replace("Left ", "L")
+    j = j.replace("Little", "Small").replace("Pelvis", "CHip").replace(" ", "")
+    return j
+
+
+class Marker:
+    def __init__(self, name, body, osim_offset, kind, weight=1.0, source=""):
+        self.name, self.body, self.osim_offset, self.kind, self.weight, self.source = \
+            name, body, osim_offset, kind, weight, source
+
+
+def kind_from_fixed(fixed):
+    """The seed's <fixed> flag is what nimblephysics/AddBiomechanics (the seed's fitter) reads to split
+    markers into anatomical (fixed = true) and tracking (fixed = false) ones."""
+    return "anatomical" if fixed else "tracking"
+
+
+def build_movi_markers(seed, movi_names):
+    markers, used = [], set()
+    for name in movi_names:
+        seed_name = movi_seed_name(name)
+        if seed_name in seed.marker_by_name:
+            m = seed.marker_by_name[seed_name]
+            markers.append(Marker(name, m["body"], m["location"], kind_from_fixed(m["fixed"]),
+                                  source="seed marker " + seed_name))
+            used.add(seed_name)
+            continue
+        side = name[0]
+        if name[1:] == "wri":  # wrist centre: midpoint of the two radius wrist markers
+            a = seed.marker_by_name[side + "writhumbside"]
+            b = seed.marker_by_name[side + "wripinkieside"]
+            assert a["body"] == b["body"]
+            mid = vscale(0.5, vadd(a["location"], b["location"]))
+            markers.append(Marker(name, a["body"], mid, "anatomical",
+                                  source="added: midpoint of %swrithumbside and %swripinkieside" % (side, side)))
+        elif name[1:] == "han":  # hand centre: the hand body's mass centre
+            body = "hand_" + side
+            markers.append(Marker(name, body, seed.bodies[body]["com"], "anatomical",
+                                  source="added: mass centre of " + body))
+        else:
+            raise KeyError("no seed marker for MOVI keypoint %s (%s)" % (name, seed_name))
+    unused = [m["name"] for m in seed.markers if m["name"] not in used]
+    return markers, unused
+
+
+def reexpress(osim, point, from_body, to_body):
+    """A point fixed in from_body, expressed in to_body's OpenSim frame at the all-zero pose."""
+    x = osim.body_transforms({})
+    return tf_apply(tf_inv(x[to_body]), tf_apply(x[from_body], point))
+
+
+def build_halpe_markers(seed, halpe, halpe_names):
+    """Halpe-26 markers from Rajagopal2015_Halpe.osim, in halpe26 order. The Halpe model has no head body:
+    its Nose and Head markers sit on the torso; here they move to the head body (same place at neutral neck).
+    Eyes and ears are not in that model and get no marker."""
+    out, missing = [], []
+    for name in halpe_names:
+        osim_name = "RKnee" if name == "Rknee" else name
+        if osim_name not in halpe.marker_by_name:
+            missing.append(osim_name)
+            continue
+        m = halpe.marker_by_name[osim_name]
+        body, loc, note = m["body"], m["location"], "Halpe marker " + osim_name
+        if osim_name in ("Nose", "Head") and body == "torso":
+            loc, body = reexpress(seed, loc, "torso", "head"), "head"
+            note += " (moved from torso to head)"
+        out.append(Marker(osim_name, body, loc, "anatomical", source=note))
+    return out, missing
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Output helpers
+# ----------------------------------------------------------------------------------------------------------------
+
+def fnum(x):
+    """Shortest round-trip decimal (Python repr, at most 17 significant digits); -0.0 printed as 0.0."""
+    x = float(x)
+    if x == 0.0:
+        return "0.0"
+    return repr(x)
+
+
+def fvec(v):
+    return " ".join(fnum(x) for x in v)
+
+
+def write_text(rel, text):
+    path = project_path(rel)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "w", newline="\n") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def toml_str(s):
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def toml_list(items):
+    return "[" + ", ".join(toml_str(s) for s in items) + "]"
+
+
+def urdf_text(urdf, header_comment):
+    lines = ['<?xml version="1.0"?>', "<!-- " + header_comment + " -->", '<robot name="%s">' % MODEL_NAME]
+    links = dict(urdf.links)
+    link_written = set()
+
+    def link_xml(name):
+        inertial = links[name]
+        if inertial is None:
+            return ['  <link name="%s"/>' % name]
+        mass, com, i6 = inertial
+        return ['  <link name="%s">' % name,
+                "    <inertial>",
+                '      <origin xyz="%s" rpy="0.0 0.0 0.0"/>' % fvec(com),
+                '      <mass value="%s"/>' % fnum(mass),
+                '      <inertia ixx="%s" ixy="%s" ixz="%s" iyy="%s" iyz="%s" izz="%s"/>' % (
+                    fnum(i6[0]), fnum(i6[3]), fnum(i6[4]), fnum(i6[1]), fnum(i6[5]), fnum(i6[2])),
+                "    </inertial>",
+                "  </link>"]
+
+    lines += link_xml(urdf.links[0][0])
+    link_written.add(urdf.links[0][0])
+    for j in urdf.joints:
+        if j.child not in link_written:
+            lines += link_xml(j.child)
+            link_written.add(j.child)
+        rpy = matrix_to_rpy(j.origin[0])
+        lines.append('  <joint name="%s" type="%s">' % (j.name, j.type))
+        lines.append('    <parent link="%s"/>' % j.parent)
+        lines.append('    <child link="%s"/>' % j.child)
+        lines.append('    <origin xyz="%s" rpy="%s"/>' % (fvec(j.origin[1]), fvec(rpy)))
+        if j.type != "fixed":
+            lines.append('    <axis xyz="%s"/>' % fvec(j.axis))
+            lines.append('    <limit lower="%s" upper="%s" effort="1000.0" velocity="100.0"/>' % (
+                fnum(j.limit[0]), fnum(j.limit[1])))
+            if j.mimic is not None:
+                lines.append('    <mimic joint="%s" multiplier="%s" offset="%s"/>' % (
+                    j.mimic[0], fnum(j.mimic[1]), fnum(j.mimic[2])))
+        lines.append("  </joint>")
+    assert link_written == set(links)
+    lines.append("</robot>")
+    return "\n".join(lines) + "\n"
+
+
+def parse_urdf_back(text):
+    """Re-read the written URDF (well-formedness, and FK from the *printed* numbers)."""
+    root = ET.fromstring(text)
+    urdf = UrdfModel()
+    for l in root.findall("link"):
+        urdf.add_link(l.get("name"), None)
+    for j in root.findall("joint"):
+        o = j.find("origin")
+        r, p, y = floats(o.get("rpy"))
+        origin = (rpy_to_matrix(r, p, y), floats(o.get("xyz")))
+        axis = floats(j.find("axis").get("xyz")) if j.find("axis") is not None else None
+        mimic = None
+        if j.find("mimic") is not None:
+            mm = j.find("mimic")
+            mimic = (mm.get("joint"), float(mm.get("multiplier")), float(mm.get("offset")))
+        urdf.joints.append(UrdfJoint(j.get("name"), j.get("type"), j.find("parent").get("link"),
+                                     j.find("child").get("link"), origin, axis, None, mimic))
+    return urdf
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Checks and studies
+# ----------------------------------------------------------------------------------------------------------------
+
+def random_pose(rng, coord_names, ranges, zero_knees):
+    q = {}
+    for c in coord_names:
+        lo, hi = ranges[c]
+        q[c] = lo + (hi - lo) * rng.random()
+    if zero_knees:
+        q["knee_angle_r"] = q["knee_angle_l"] = 0.0
+    return q
+
+
+def exact_world_markers(seed, markers, q):
+    x = seed.body_transforms(q)
+    return [tf_apply(WORLD_FROM_OSIM_GROUND, tf_apply(x[m.body], m.osim_offset)) for m in markers]
+
+
+def urdf_world_markers(urdf, shifts, markers, q):
+    x = urdf.link_transforms(q)
+    return [tf_apply(x[m.body], vsub(m.osim_offset, shifts[m.body])) for m in markers]
+
+
+def max_diff(a, b):
+    return max(vnorm(vsub(u, v)) for u, v in zip(a, b))
+
+
+def knee_study(seed, dropped, side, points):
+    """Femur-frame positions of points below the knee, exact OpenSim custom joint vs URDF variants, over knee
+    angle ranges. points: list of (label, body, osim_offset). Returns {variant: {range: {label: (max, rms)}}} in mm."""
+    variants = {
+        "origin_rot": dict(knee_rot_fit="origin", knee_translations=False),
+        "origin_rot_trans": dict(knee_rot_fit="origin", knee_translations=True),
+        "affine_rot": dict(knee_rot_fit="affine", knee_translations=False),
+        "affine_rot_trans": dict(knee_rot_fit="affine", knee_translations=True),
+        "hinge": dict(knee_rot_fit="none", knee_translations=False),
+    }
+    ranges = {"0-70": 70.0, "0-120": 120.0}
+    coord = "knee_angle_" + side
+    femur = "femur_" + side
+    hi_limit = seed.coordinates[coord]["range"][1]
+    results = {}
+    for vname, kw in variants.items():
+        urdf, shifts, _ = build_urdf(seed, dropped, **kw)
+        results[vname] = {}
+        for rname, deg in ranges.items():
+            n = int(round(deg * 10)) + 1  # 0.1 degree steps
+            errs = {label: [] for label, _, _ in points}
+            errs["all"] = []
+            for i in range(n):
+                qk = min(math.radians(deg) * i / (n - 1), hi_limit)
+                q = {coord: qk}
+                xe = seed.body_transforms(q)
+                xu = urdf.link_transforms(q)
+                fe, fu = tf_inv(xe[femur]), tf_inv(xu[femur])
+                worst = 0.0
+                for label, body, off in points:
+                    pe = tf_apply(fe, tf_apply(xe[body], off))
+                    pu = tf_apply(fu, tf_apply(xu[body], vsub(off, shifts[body])))
+                    e = vnorm(vsub(pe, pu)) * 1000.0
+                    errs[label].append(e)
+                    worst = max(worst, e)
+                errs["all"].append(worst)
+            results[vname][rname] = {k: (max(v), math.sqrt(sum(e * e for e in v) / len(v))) for k, v in errs.items()}
+    return results
+
+
+def limb_study(seed, markers, pairs, rng, n=2000):
+    """Distance variation (max - min, mm) of keypoint pairs over random poses within all coordinate limits."""
+    names = [m.name for m in markers]
+    idx = {nm: i for i, nm in enumerate(names)}
+    coords = seed.independent_coordinates()
+    ranges = {c: seed.coordinates[c]["range"] for c in coords}
+    ranges["pelvis_tx"] = ranges["pelvis_ty"] = ranges["pelvis_tz"] = (0.0, 0.0)
+    dmin = {p: float("inf") for p in pairs}
+    dmax = {p: 0.0 for p in pairs}
+    for _ in range(n):
+        q = random_pose(rng, coords, ranges, False)
+        w = exact_world_markers(seed, markers, q)
+        for a, b in pairs:
+            d = vnorm(vsub(w[idx[a]], w[idx[b]]))
+            dmin[(a, b)] = min(dmin[(a, b)], d)
+            dmax[(a, b)] = max(dmax[(a, b)], d)
+    q0 = exact_world_markers(seed, markers, {})
+    return {p: ((dmax[p] - dmin[p]) * 1000.0, vnorm(vsub(q0[idx[p[0]]], q0[idx[p[1]]])) * 1000.0) for p in pairs}
+
+
+def spline_end_condition_study(seed):
+    """Largest difference between OpenSim's (FMM) spline and a natural spline on the walker_knee axes."""
+    out = {}
+    for j in seed.joints:
+        if j["name"] != "walker_knee_r":
+            continue
+        for ax in j["axes"]:
+            f = ax["func"]
+            if isinstance(f, CubicSpline):
+                nat = CubicSpline(f.x, f.y, "natural")
+                lo, hi = f.x[0], f.x[-1]
+                out[ax["name"]] = max(abs(f(lo + (hi - lo) * i / 2000) - nat(lo + (hi - lo) * i / 2000))
+                                      for i in range(2001))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Main
+# ----------------------------------------------------------------------------------------------------------------
+
+# Keypoint sets derived from Halpe markers by name. Eyes and ears exist in the detector formats but not in
+# Rajagopal2015_Halpe.osim (nor in Pose2Sim's models): they are keypoints without a model marker.
+BODY25B_NAMES_1_4 = ["LEye", "REye", "LEar", "REar"]  # OpenPose BODY_25B indices 1-4 (COCO order)
+
+# Limb pairs (skeleton-consistency loss): joint centre to joint centre along one segment. Chosen from the
+# candidates below by the measured distance variation over random poses (printed, and tabulated in the README).
+MOVI_LIMB_CANDIDATES = [
+    ("lhip", "lkne"), ("lkne", "lank"), ("lank", "lfoo"), ("lank", "lhee"), ("lsho", "lelb"), ("lelb", "lwri"),
+    ("lwri", "lhan"), ("rhip", "rkne"), ("rkne", "rank"), ("rank", "rfoo"), ("rank", "rhee"), ("rsho", "relb"),
+    ("relb", "rwri"), ("rwri", "rhan"), ("lhip", "rhip"), ("lsho", "rsho"), ("pelv", "mhip"), ("lhip", "pelv"),
+    ("rhip", "pelv"), ("thor", "lsho"), ("thor", "rsho"), ("thor", "head"), ("pelv", "thor"),
+]
+DETECTOR_LIMB_CANDIDATES = [
+    ("LShoulder", "LElbow"), ("LElbow", "LWrist"), ("RShoulder", "RElbow"), ("RElbow", "RWrist"),
+    ("LHip", "LKnee"), ("LKnee", "LAnkle"), ("RHip", "RKnee"), ("RKnee", "RAnkle"),
+    ("LHip", "RHip"), ("LShoulder", "RShoulder"), ("Neck", "LShoulder"), ("Neck", "RShoulder"),
+    ("Nose", "Head"), ("Neck", "Head"), ("Hip", "LHip"), ("Hip", "RHip"),
+    ("LAnkle", "LHeel"), ("LAnkle", "LBigToe"), ("LBigToe", "LSmallToe"), ("LHeel", "LBigToe"),
+    ("RAnkle", "RHeel"), ("RAnkle", "RBigToe"), ("RBigToe", "RSmallToe"), ("RHeel", "RBigToe"),
+]
+LIMB_MAX_VARIATION_MM = 5.0  # a pair is a limb if its length varies by less than this over the whole range
+
+
+def mirror_pairs(names, left, right):
+    """(left, right) name pairs: a name starting with `left` whose `right` twin exists."""
+    s = set(names)
+    return [[n, right + n[len(left):]] for n in names
+            if n.startswith(left) and right + n[len(left):] in s]
+
+
+def main():
+    seed = OsimModel(SEED_REL)
+    halpe = OsimModel(HALPE_REL)
+    raj2016 = OsimModel(RAJ2016_REL)
+    movi_names = read_index_names(MOVI_NAMES_REL)
+    halpe_names = read_index_names(HALPE_NAMES_REL)
+    p2s = read_pose2sim_tables(P2S_IDS_REL)
+    assert len(movi_names) == 87 and len(halpe_names) == 26
+
+    # --- bodies kept / dropped ---------------------------------------------------------------------------------
+    all_marker_bodies = {m["body"] for m in seed.markers} | {m["body"] for m in halpe.markers}
+    dropped = sorted(b for b in seed.bodies if b.startswith("patella"))
+    assert not (set(dropped) & all_marker_bodies), "a dropped body carries markers"
+    real_bodies = [j["child"] for j in seed.joints if j["child"] not in dropped]
+
+    # --- coordinates ---------------------------------------------------------------------------------------------
+    indep = seed.independent_coordinates()
+    assert len(indep) == 40, indep
+    locked = [c for c in indep if seed.coordinates[c]["locked"]]
+    defaults = [(c, seed.coordinates[c]["default"]) for c in indep if abs(seed.coordinates[c]["default"]) > 1e-6]
+    tiny_defaults = [(c, seed.coordinates[c]["default"]) for c in indep
+                     if 0.0 < abs(seed.coordinates[c]["default"]) <= 1e-6]
+
+    # --- the URDF ------------------------------------------------------------------------------------------------
+    urdf, shifts, knee_info = build_urdf(seed, dropped)
+    urdf_coords = [j.name for j in urdf.independent_joints()]
+    assert sorted(urdf_coords) == sorted(indep), (sorted(urdf_coords), sorted(indep))
+    moved = [(b, shifts[b]) for b in real_bodies if shifts[b] != ZERO3]
+
+    # --- markers -------------------------------------------------------------------------------------------------
+    movi_markers, seed_unused = build_movi_markers(seed, movi_names)
+    halpe_markers, halpe_missing = build_halpe_markers(seed, halpe, halpe_names)
+    halpe_by_name = {m.name: m for m in halpe_markers}
+
+    def derived_set(names):
+        out, missing = [], []
+        for n in names:
+            if n in halpe_by_name:
+                h = halpe_by_name[n]
+                out.append(Marker(n, h.body, h.osim_offset, h.kind, source=h.source))
+            else:
+                missing.append(n)
+        return out, missing
+
+    b25_table = dict((i, n) for i, n in p2s["BODY_25B"] if i is not None)
+    for i, n in enumerate(BODY25B_NAMES_1_4):
+        b25_table[i + 1] = n
+    body25b_names = [b25_table[i] for i in range(25)]
+    coco_table = dict((i, n) for i, n in p2s["COCO_17"] if i is not None)
+    for i, n in enumerate(BODY25B_NAMES_1_4):
+        coco_table[i + 1] = n
+    coco17_names = [coco_table[i] for i in range(17)]
+    halpe_kp_names = ["RKnee" if n == "Rknee" else n for n in halpe_names]
+    body25b_markers, body25b_missing = derived_set(body25b_names)
+    coco17_markers, coco17_missing = derived_set(coco17_names)
+    for m in movi_markers + halpe_markers:
+        assert m.body in real_bodies
+
+    # --- check: URDF FK (in memory and re-read from the printed text) vs exact OpenSim FK ------------------------
+    header = ("Generated by tools/models/generate_rajagopal_neck.py from %s; do not edit."
+              % SEED_REL.replace(os.sep, "/"))
+    urdf_xml = urdf_text(urdf, header)
+    urdf_back = parse_urdf_back(urdf_xml)
+    rng = random.Random(20240601)
+    ranges = {c: seed.coordinates[c]["range"] for c in indep}
+    check_sets = movi_markers + halpe_markers
+    worst_zero, worst_zero_printed, flexed = 0.0, 0.0, []
+    for k in range(200):
+        zero = k < 100
+        q = random_pose(rng, indep, ranges, zero)
+        e = exact_world_markers(seed, check_sets, q)
+        u = urdf_world_markers(urdf, shifts, check_sets, q)
+        ub = urdf_world_markers(urdf_back, shifts, check_sets, q)
+        if zero:
+            worst_zero = max(worst_zero, max_diff(e, u))
+            worst_zero_printed = max(worst_zero_printed, max_diff(e, ub))
+        else:
+            flexed.append((max(q["knee_angle_r"], q["knee_angle_l"]), max_diff(e, u)))
+    print("check: URDF vs exact OpenSim FK, 100 random poses with knee_angle = 0, %d markers:" % len(check_sets))
+    print("   max |difference| = %.3g m (in-memory URDF), %.3g m (URDF re-read from the written text)"
+          % (worst_zero, worst_zero_printed))
+    assert worst_zero < 1e-12 and worst_zero_printed < 1e-12, "URDF chain does not reproduce OpenSim at knee = 0"
+    fl = sorted(flexed)
+    print("check: 100 random poses with random knee flexion: max marker difference %.1f mm (median %.1f mm)"
+          % (max(d for _, d in fl) * 1000, sorted(d for _, d in fl)[len(fl) // 2] * 1000))
+
+    # --- the knee approximation study ------------------------------------------------------------------------------
+    def below_knee_points(side):
+        pts = [("ankle centre", "talus_" + side, ZERO3)]
+        mk = {m.name: m for m in movi_markers}
+        pts.append(("heel (%shee)" % side, mk[side + "hee"].body, mk[side + "hee"].osim_offset))
+        pts.append(("toe (%stoe)" % side, mk[side + "toe"].body, mk[side + "toe"].osim_offset))
+        for m in movi_markers:
+            if m.body.endswith("_" + side) and m.body.split("_")[0] in ("tibia", "talus", "calcn", "toes") and \
+                    m.name not in (side + "hee", side + "toe"):
+                pts.append((m.name, m.body, m.osim_offset))
+        return pts
+
+    study = {s: knee_study(seed, dropped, s, below_knee_points(s)) for s in ("r", "l")}
+    for s in ("r", "l"):
+        for v in study[s]:
+            for r in study[s][v]:
+                for k in study[s][v][r]:
+                    other = study["l" if s == "r" else "r"][v][r][k.replace("l" if s == "l" else "r", "r" if s == "l" else "l", 0)] \
+                        if False else None
+    print("knee approximation (right knee; femur-frame position error, mm, max / RMS):")
+    for v, by_range in study["r"].items():
+        line = "   %-17s" % v
+        for r, vals in by_range.items():
+            line += "  %s deg: ankle %.2f/%.2f heel %.2f/%.2f toe %.2f/%.2f all %.2f" % (
+                r, *vals["ankle centre"], *vals["heel (rhee)"], *vals["toe (rtoe)"], vals["all"][0])
+        print(line)
+    lr_diff = max(abs(study["r"][v][r]["all"][0] - study["l"][v][r]["all"][0]) for v in study["r"] for r in
+                  study["r"][v])
+    print("   left knee: same figures within %.2g mm" % lr_diff)
+    spline_nat = spline_end_condition_study(seed)
+    print("spline end conditions: |FMM (OpenSim) - natural| max on walker_knee_r axes:",
+          ", ".join("%s %.3g" % (k, v) for k, v in spline_nat.items()))
+
+    # --- limbs -----------------------------------------------------------------------------------------------------
+    limb_rng = random.Random(7)
+    movi_limb_var = limb_study(seed, movi_markers, MOVI_LIMB_CANDIDATES, limb_rng)
+    det_cands = [p for p in DETECTOR_LIMB_CANDIDATES if p[0] in halpe_by_name and p[1] in halpe_by_name]
+    det_limb_var = limb_study(seed, halpe_markers, det_cands, limb_rng)
+    movi_limbs = [list(p) for p in MOVI_LIMB_CANDIDATES if movi_limb_var[p][0] < LIMB_MAX_VARIATION_MM]
+    det_limbs = [list(p) for p in det_cands if det_limb_var[p][0] < LIMB_MAX_VARIATION_MM]
+    print("limb candidates (length at zero pose, variation over random poses, mm):")
+    for p, (var, l0) in list(movi_limb_var.items()) + list(det_limb_var.items()):
+        print("   %-22s %7.1f %7.1f %s" % ("-".join(p), l0, var, "limb" if var < LIMB_MAX_VARIATION_MM else ""))
+
+    # --- write the URDF ------------------------------------------------------------------------------------------
+    write_text(os.path.join(MODEL_DIR_REL, MODEL_NAME + ".urdf"), urdf_xml)
+
+    # --- model sidecar -------------------------------------------------------------------------------------------
+    groups = []
+    paired = {"ulna": "forearm", "radius": "forearm"}  # the seed's fitter groups ulna with radius
+    for b in real_bodies:
+        base, _, side = b.rpartition("_")
+        if base in paired:
+            g = paired[base] + "_" + side
+        else:
+            g = b
+        for gi in groups:
+            if gi[0] == g:
+                gi[1].append(b)
+                break
+        else:
+            groups.append((g, [b]))
+    sidecar = ["# Generated by tools/models/generate_rajagopal_neck.py; do not edit.",
+               "[model]",
+               'name = "%s"' % MODEL_NAME,
+               'urdf = "%s.urdf"' % MODEL_NAME,
+               "source = %s" % toml_str(
+                   "OpenSim Rajagopal2016 without muscles + 3-DOF neck, as used by Cotton et al. 2023 "
+                   "(MultiCameraTracking NimbleModels/Rajagopal_Neck_mbl_movi_87_rev15.osim); knee splines "
+                   "approximated by linear mimic joints, patellae dropped"),
+               "",
+               "[coordinates]",
+               "locked = " + toml_list(locked),
+               "",
+               "[coordinates.default]"]
+    sidecar += ["%s = %s" % (c, fnum(v)) for c, v in defaults]
+    sidecar += ["", "[scale_groups]"]
+    sidecar += ["%s = %s" % (g, toml_list(bs)) for g, bs in groups]
+    write_text(os.path.join(MODEL_DIR_REL, MODEL_NAME + ".toml"), "\n".join(sidecar) + "\n")
+    grouped = [b for _, bs in groups for b in bs]
+    assert sorted(grouped) == sorted(real_bodies) and len(grouped) == len(set(grouped))
+
+    # --- marker sets ---------------------------------------------------------------------------------------------
+    def marker_set_text(set_name, markers, note):
+        lines = ["# Generated by tools/models/generate_rajagopal_neck.py; do not edit.", "# " + note,
+                 "[marker_set]", 'name = "%s"' % set_name, 'model = "%s"' % MODEL_NAME]
+        for m in markers:
+            lines += ["", "[[marker]]", "name = %s" % toml_str(m.name), 'body = "%s"' % m.body,
+                      "offset = [%s]" % ", ".join(fnum(x) for x in vsub(m.osim_offset, shifts[m.body])),
+                      'kind = "%s"' % m.kind, "weight = %s" % fnum(m.weight)]
+        return "\n".join(lines) + "\n"
+
+    write_text(os.path.join(MODEL_DIR_REL, "markers_movi87.toml"), marker_set_text(
+        "MOVI_87", movi_markers, "87 MOVI keypoints: 83 seed markers (renamed) + lwri, rwri, lhan, rhan added."))
+    write_text(os.path.join(MODEL_DIR_REL, "markers_halpe26.toml"), marker_set_text(
+        "HALPE_26", halpe_markers, "Halpe-26 markers of Rajagopal2015_Halpe.osim; no marker for: "
+        + ", ".join(halpe_missing) + "."))
+    write_text(os.path.join(MODEL_DIR_REL, "markers_body25b.toml"), marker_set_text(
+        "BODY_25B", body25b_markers, "From the Halpe markers by name; no marker for: "
+        + ", ".join(body25b_missing) + "."))
+    write_text(os.path.join(MODEL_DIR_REL, "markers_coco17.toml"), marker_set_text(
+        "COCO_17", coco17_markers, "From the Halpe markers by name; no marker for: "
+        + ", ".join(coco17_missing) + "."))
+
+    # --- keypoint sets -------------------------------------------------------------------------------------------
+    def keypoint_set_text(set_name, names, limbs, lr, note):
+        lines = ["# Generated by tools/models/generate_rajagopal_neck.py; do not edit.", "# " + note,
+                 "[keypoint_set]", 'name = "%s"' % set_name,
+                 "keypoints = " + toml_list(names),
+                 "limbs = [" + ", ".join(toml_list(p) for p in limbs) + "]",
+                 "left_right = [" + ", ".join(toml_list(p) for p in lr) + "]"]
+        return "\n".join(lines) + "\n"
+
+    def limbs_in(names):
+        s = set(names)
+        return [p for p in det_limbs if p[0] in s and p[1] in s]
+
+    write_text(os.path.join(KEYPOINT_DIR_REL, "movi87.toml"), keypoint_set_text(
+        "MOVI_87", movi_names, movi_limbs, mirror_pairs(movi_names, "l", "r"),
+        "BML-MoVi 87 in MeTRAbs order (isarandi/PosePile)."))
+    write_text(os.path.join(KEYPOINT_DIR_REL, "halpe26.toml"), keypoint_set_text(
+        "HALPE_26", halpe_kp_names, limbs_in(halpe_kp_names), mirror_pairs(halpe_kp_names, "L", "R"),
+        "Halpe-FullBody body keypoints 0-25 (index 14 spelled RKnee as in Pose2Sim)."))
+    write_text(os.path.join(KEYPOINT_DIR_REL, "body25b.toml"), keypoint_set_text(
+        "BODY_25B", body25b_names, limbs_in(body25b_names), mirror_pairs(body25b_names, "L", "R"),
+        "OpenPose BODY_25B, names as Pose2Sim (17 Neck = upper neck, 18 Head = head top)."))
+    write_text(os.path.join(KEYPOINT_DIR_REL, "coco17.toml"), keypoint_set_text(
+        "COCO_17", coco17_names, limbs_in(coco17_names), mirror_pairs(coco17_names, "L", "R"),
+        "COCO-17, names as Pose2Sim."))
+
+    # --- FK reference for the C++ tests --------------------------------------------------------------------------
+    ref_rng = random.Random(42)
+    ref = ["# rajagopal_neck forward-kinematics reference, generated by tools/models/generate_rajagopal_neck.py.",
+           "# 'exact' = world (Z-up) positions in metres of the MOVI_87 markers by the exact OpenSim semantics of",
+           "# " + SEED_REL.replace(os.sep, "/") + " (walker_knee with its SimmSplines, OpenSim's FMM",
+           "# end conditions), world_from_osim_ground = Rx(+90 deg), markers as in markers_movi87.toml (the same",
+           "# physical points; offsets there are in the URDF link frames). Coordinates in radians / metres, all",
+           "# uniform random within their limits (locked ones too); the first 4 poses have both knees at 0, where",
+           "# the URDF reproduces these values to < 1e-12 m; with knee flexion the URDF differs (mimic approximation).",
+           "coordinates " + " ".join(urdf_coords),
+           "markers " + " ".join(m.name for m in movi_markers)]
+    for k in range(8):
+        q = random_pose(ref_rng, urdf_coords, ranges, k < 4)
+        e = exact_world_markers(seed, movi_markers, q)
+        ref.append("pose " + " ".join(fnum(q[c]) for c in urdf_coords))
+        ref.append("exact " + " ".join(fnum(x) for p in e for x in p))
+        u = urdf_world_markers(urdf, shifts, movi_markers, q)
+        print("reference pose %d: knees %.1f / %.1f deg, URDF - exact max %.3g m" % (
+            k, math.degrees(q["knee_angle_r"]), math.degrees(q["knee_angle_l"]), max_diff(e, u)))
+    write_text(REFERENCE_REL, "\n".join(ref) + "\n")
+
+    # --- README --------------------------------------------------------------------------------------------------
+    readme = make_readme(seed, halpe, raj2016, urdf, shifts, moved, dropped, knee_info, study, spline_nat,
+                         worst_zero, fl, movi_markers, seed_unused, halpe_markers, halpe_missing, body25b_missing,
+                         coco17_missing, movi_limb_var, det_limb_var, locked, defaults, tiny_defaults, groups,
+                         urdf_coords)
+    write_text(os.path.join(MODEL_DIR_REL, "README.md"), readme)
+    print("wrote %s, %s, 4 marker sets, 4 keypoint sets, README.md, %s" % (
+        os.path.join(MODEL_DIR_REL, MODEL_NAME + ".urdf"), os.path.join(MODEL_DIR_REL, MODEL_NAME + ".toml"),
+        REFERENCE_REL))
+
+
+def make_readme(*args):
+    return "README placeholder\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -6,6 +6,7 @@ include(GoogleTest)
 set(MMC_CORE_TEST_SOURCES
   core/test_error.cpp
   kinematics/test_forward_kinematics.cpp
+  io/test_urdf.cpp
 )
 mmc_add_test(mmc_tests SOURCES ${MMC_CORE_TEST_SOURCES} LIBS mmc::toml mmc::urdf mmc::ceres)
 

@@ -62,8 +62,10 @@ inline void validateUrdfStructure(const std::string& path) {
     check(links.count(p) > 0, path, where, ": parent link '", p, "' is not defined");
     check(links.count(c) > 0, path, where, ": child link '", c, "' is not defined");
     check(p != c, path, where, ": a link cannot be its own parent");
-    check(parent_of.count(c) == 0, path, where, ": link '", c, "' already has parent '", parent_of[c],
-          "' (a kinematic loop; only trees are supported)");
+    const auto existing = parent_of.find(c);
+    if (existing != parent_of.end())
+      throw Error(path, str(where, ": link '", c, "' already has parent '", existing->second,
+                            "' (a kinematic loop; only trees are supported)"));
     parent_of[c] = p;
     if (t == "revolute" || t == "prismatic") {
       const tinyxml2::XMLElement* limit = joint->FirstChildElement("limit");

@@ -329,6 +329,11 @@ class Model {
     }
     return g;
   }
+  /// Removes all scale groups (no body is scaled).
+  void clearScaleGroups() {
+    scale_group_names_.clear();
+    for (int& g : body_scale_group_) g = -1;
+  }
   /// One scale group per body, named after it (the default for models without a scale-group file).
   void setOneScaleGroupPerBody(const std::vector<int>& bodies) {
     for (int b : bodies) setScaleGroup(body_names_[b], {b});

@@ -1,0 +1,31 @@
+// loadModel(): a kinematics::Model from a URDF or a model sidecar, with an optional marker set.
+#pragma once
+
+#include <mmc/io/model_files.hpp>
+#include <mmc/io/urdf.hpp>
+
+#include <filesystem>
+#include <string>
+
+namespace mmc::io {
+
+/// Loads `path`, either a model sidecar (.toml, naming its URDF) or a URDF. For a URDF, a sidecar with the same
+/// stem beside it (rajagopal_neck.urdf -> rajagopal_neck.toml) is applied when present. `marker_set_path`, when
+/// not empty, replaces the markers. Throws mmc::Error naming the file and element on bad input.
+inline kinematics::Model<double> loadModel(const std::string& path, const std::string& marker_set_path = "") {
+  namespace fs = std::filesystem;
+  std::string urdf_path = path, config_path;
+  if (fs::path(path).extension() == ".toml") {
+    config_path = path;
+    urdf_path = readModelConfig(path).urdf_path;
+  } else {
+    const fs::path sidecar = fs::path(path).replace_extension(".toml");
+    if (fs::exists(sidecar)) config_path = sidecar.string();
+  }
+  kinematics::Model<double> model = loadUrdf(urdf_path);
+  if (!config_path.empty()) applyModelConfig(model, readModelConfig(config_path), config_path);
+  if (!marker_set_path.empty()) applyMarkerSet(model, readMarkerSet(marker_set_path), marker_set_path);
+  return model;
+}
+
+}  // namespace mmc::io

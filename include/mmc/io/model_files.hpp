@@ -1,0 +1,227 @@
+// The model files of mmc (TOML): marker sets, keypoint sets and the model sidecar (locked coordinates, defaults,
+// scale groups), and loadModel(), which reads a URDF or a sidecar and applies them.
+#pragma once
+
+#include <mmc/core/error.hpp>
+#include <mmc/core/keypoint_set.hpp>
+#include <mmc/kinematics/model.hpp>
+
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace mmc::io {
+
+/// One marker of a marker-set file: a name, the body (URDF link) it is fixed to, its offset in that body's frame
+/// (metres), its kind and its weight in fitting.
+struct MarkerSpec {
+  std::string name;
+  std::string body;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  kinematics::MarkerKind kind = kinematics::MarkerKind::Anatomical;
+  double weight = 1.0;
+};
+
+/// A marker-set file (models/<model>/markers_*.toml):
+///   [marker_set] name = "MOVI_87", model = "rajagopal_neck"
+///   [[marker]] name = "...", body = "torso", offset = [x, y, z], kind = "anatomical" | "tracking", weight = 1.0
+struct MarkerSet {
+  std::string name;
+  std::string model;
+  std::vector<MarkerSpec> markers;
+};
+
+/// The model sidecar (models/<model>/<model>.toml):
+///   [model] name, urdf (relative to the sidecar), source
+///   [coordinates] locked = [names]; [coordinates.default] name = value
+///   [scale_groups] group = [bodies]
+struct ModelConfig {
+  std::string name;
+  std::string urdf_path;  ///< resolved against the sidecar's folder
+  std::string source;
+  std::vector<std::string> locked;
+  std::map<std::string, double> defaults;
+  std::vector<std::pair<std::string, std::vector<std::string>>> scale_groups;
+};
+
+namespace detail {
+
+inline toml::table parseTomlFile(const std::string& path) {
+  check(std::filesystem::exists(path), path, "cannot open the file");
+  try {
+    return toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw Error(path, str("line ", e.source().begin.line, ": ", e.description()));
+  }
+}
+
+inline std::string requireString(const toml::table& t, const std::string& key, const std::string& path,
+                                 const std::string& element) {
+  const auto v = t[key].value<std::string>();
+  check(v.has_value() && !v->empty(), path, element, ": expected a non-empty string '", key, "'");
+  return *v;
+}
+
+inline double requireNumber(const toml::node& node, const std::string& path, const std::string& element) {
+  const auto v = node.value<double>();
+  check(v.has_value() && std::isfinite(*v), path, element, ": expected a finite number");
+  return *v;
+}
+
+inline std::vector<std::string> stringArray(const toml::node* node, const std::string& path,
+                                            const std::string& element) {
+  std::vector<std::string> out;
+  if (!node) return out;
+  const toml::array* a = node->as_array();
+  check(a != nullptr, path, element, ": expected an array of strings");
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    const auto s = (*a)[i].value<std::string>();
+    check(s.has_value(), path, element, "[", i, "]: expected a string");
+    out.push_back(*s);
+  }
+  return out;
+}
+
+inline std::vector<std::pair<int, int>> namePairs(const toml::node* node, const KeypointSet& set,
+                                                  const std::string& path, const std::string& key) {
+  std::vector<std::pair<int, int>> out;
+  if (!node) return out;
+  const toml::array* a = node->as_array();
+  check(a != nullptr, path, "[keypoint_set] ", key, ": expected an array of [name, name] pairs");
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    const std::vector<std::string> pair = stringArray(&(*a)[i], path, str("[keypoint_set] ", key, "[", i, "]"));
+    check(pair.size() == 2, path, "[keypoint_set] ", key, "[", i, "]: expected 2 names, got ", pair.size());
+    const int first = set.find(pair[0]), second = set.find(pair[1]);
+    check(first >= 0, path, "[keypoint_set] ", key, "[", i, "]: '", pair[0], "' is not a keypoint of the set");
+    check(second >= 0, path, "[keypoint_set] ", key, "[", i, "]: '", pair[1], "' is not a keypoint of the set");
+    out.emplace_back(first, second);
+  }
+  return out;
+}
+
+}  // namespace detail
+
+/// Reads a marker-set file; throws mmc::Error naming the file and the marker on bad input.
+inline MarkerSet readMarkerSet(const std::string& path) {
+  const toml::table root = detail::parseTomlFile(path);
+  MarkerSet set;
+  const toml::table* header = root["marker_set"].as_table();
+  check(header != nullptr, path, "expected a [marker_set] table");
+  set.name = detail::requireString(*header, "name", path, "[marker_set]");
+  set.model = header->get("model") ? detail::requireString(*header, "model", path, "[marker_set]") : "";
+  const toml::array* markers = root["marker"].as_array();
+  check(markers != nullptr && !markers->empty(), path, "expected [[marker]] tables");
+  for (std::size_t i = 0; i < markers->size(); ++i) {
+    const toml::table* t = (*markers)[i].as_table();
+    check(t != nullptr, path, "marker ", i, ": expected a table");
+    MarkerSpec m;
+    m.name = detail::requireString(*t, "name", path, str("marker ", i));
+    const std::string element = str("marker '", m.name, "'");
+    m.body = detail::requireString(*t, "body", path, element);
+    const toml::array* offset = (*t)["offset"].as_array();
+    check(offset != nullptr && offset->size() == 3, path, element, ": expected offset = [x, y, z] in metres");
+    for (int k = 0; k < 3; ++k) m.offset[k] = detail::requireNumber((*offset)[k], path, element + " offset");
+    const std::string kind = t->get("kind") ? detail::requireString(*t, "kind", path, element) : "anatomical";
+    check(kind == "anatomical" || kind == "tracking", path, element, ": kind must be 'anatomical' or 'tracking', got '",
+          kind, "'");
+    m.kind = kind == "anatomical" ? kinematics::MarkerKind::Anatomical : kinematics::MarkerKind::Tracking;
+    if (const toml::node* w = t->get("weight")) {
+      m.weight = detail::requireNumber(*w, path, element + " weight");
+      check(m.weight >= 0, path, element, ": weight must be non-negative");
+    }
+    for (const auto& other : set.markers) check(other.name != m.name, path, element, ": defined twice");
+    set.markers.push_back(m);
+  }
+  return set;
+}
+
+/// Replaces the model's markers by the set's (in the set's order); an unknown body is an error naming `where`.
+inline void applyMarkerSet(kinematics::Model<double>& model, const MarkerSet& set, const std::string& where = "") {
+  model.clearMarkers();
+  for (const MarkerSpec& m : set.markers) {
+    const int body = model.findBody(m.body);
+    check(body >= 0, where.empty() ? "marker set " + set.name : where, "marker '", m.name, "': body '", m.body,
+          "' is not a body of the model");
+    model.addMarker({m.name, body, m.offset, m.kind, m.weight});
+  }
+}
+
+/// Reads a keypoint-set file: [keypoint_set] name, keypoints = [...], limbs = [[a, b], ...], left_right = [...].
+inline KeypointSet readKeypointSet(const std::string& path) {
+  const toml::table root = detail::parseTomlFile(path);
+  const toml::table* t = root["keypoint_set"].as_table();
+  check(t != nullptr, path, "expected a [keypoint_set] table");
+  KeypointSet set;
+  set.name = detail::requireString(*t, "name", path, "[keypoint_set]");
+  set.names = detail::stringArray(t->get("keypoints"), path, "[keypoint_set] keypoints");
+  check(!set.names.empty(), path, "[keypoint_set] keypoints: expected a non-empty array of names");
+  for (std::size_t i = 0; i < set.names.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      check(set.names[i] != set.names[j], path, "[keypoint_set] keypoints: '", set.names[i], "' appears twice");
+  set.limbs = detail::namePairs(t->get("limbs"), set, path, "limbs");
+  set.left_right = detail::namePairs(t->get("left_right"), set, path, "left_right");
+  return set;
+}
+
+/// Reads a model sidecar file (see ModelConfig).
+inline ModelConfig readModelConfig(const std::string& path) {
+  const toml::table root = detail::parseTomlFile(path);
+  ModelConfig c;
+  const toml::table* model = root["model"].as_table();
+  check(model != nullptr, path, "expected a [model] table");
+  c.name = detail::requireString(*model, "name", path, "[model]");
+  const std::string urdf = detail::requireString(*model, "urdf", path, "[model]");
+  c.urdf_path = (std::filesystem::path(path).parent_path() / urdf).lexically_normal().string();
+  if (model->get("source")) c.source = detail::requireString(*model, "source", path, "[model]");
+  if (const toml::table* coords = root["coordinates"].as_table()) {
+    c.locked = detail::stringArray(coords->get("locked"), path, "[coordinates] locked");
+    if (const toml::node* d = coords->get("default")) {
+      const toml::table* defaults = d->as_table();
+      check(defaults != nullptr, path, "[coordinates.default]: expected a table of name = value");
+      for (const auto& [key, value] : *defaults)
+        c.defaults[std::string(key.str())] =
+            detail::requireNumber(value, path, str("[coordinates.default] ", key.str()));
+    }
+  }
+  if (const toml::table* groups = root["scale_groups"].as_table()) {
+    for (const auto& [key, value] : *groups)
+      c.scale_groups.emplace_back(std::string(key.str()),
+                                  detail::stringArray(&value, path, str("[scale_groups] ", key.str())));
+  }
+  return c;
+}
+
+/// Applies a sidecar to a model: locks coordinates, sets defaults, and replaces the scale groups.
+inline void applyModelConfig(kinematics::Model<double>& model, const ModelConfig& config, const std::string& path) {
+  for (const std::string& name : config.locked) {
+    const int c = model.findCoordinate(name);
+    check(c >= 0, path, "[coordinates] locked: '", name, "' is not a coordinate of the model");
+    model.mutableCoordinate(c).locked = true;
+  }
+  for (const auto& [name, value] : config.defaults) {
+    const int c = model.findCoordinate(name);
+    check(c >= 0, path, "[coordinates.default]: '", name, "' is not a coordinate of the model");
+    model.mutableCoordinate(c).default_value = value;
+  }
+  if (!config.scale_groups.empty()) {
+    model.clearScaleGroups();
+    for (const auto& [group, bodies] : config.scale_groups) {
+      std::vector<int> indices;
+      for (const std::string& body : bodies) {
+        const int b = model.findBody(body);
+        check(b >= 0, path, "[scale_groups] ", group, ": '", body, "' is not a body of the model");
+        if (model.scaleGroup(b) >= 0)
+          throw Error(path, str("[scale_groups] ", group, ": body '", body, "' is already in group '",
+                                model.scaleGroupName(model.scaleGroup(b)), "'"));
+        indices.push_back(b);
+      }
+      model.setScaleGroup(group, indices);
+    }
+  }
+}
+
+}  // namespace mmc::io

@@ -13,7 +13,7 @@ mmc_add_test(mmc_tests SOURCES ${MMC_CORE_TEST_SOURCES} LIBS mmc::toml mmc::urdf
 find_package(OpenCV QUIET COMPONENTS core calib3d)
 if(OpenCV_FOUND)
   set(MMC_OPENCV_TEST_SOURCES
-    # camera/test_camera_models.cpp
+    camera/test_camera_models.cpp
   )
   if(MMC_OPENCV_TEST_SOURCES)
     mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres ${OpenCV_LIBS})

@@ -1,1 +1,29 @@
+# The `mmc` command-line tool (build/tools/mmc). Its subcommands are a static library, mmc_tool_commands, that the
+# tool and the tests both link; main.cpp only calls the dispatcher.
+find_package(CLI11 CONFIG REQUIRED)
 
+add_library(mmc_tool_commands STATIC
+  demo.cpp
+  model_info.cpp
+)
+target_include_directories(mmc_tool_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mmc_tool_commands PUBLIC mmc::mmc mmc::urdf mmc::toml PRIVATE CLI11::CLI11)
+# Where `mmc demo` looks for the models after ./models and $MMC_MODELS_DIR.
+target_compile_definitions(mmc_tool_commands PRIVATE
+  MMC_INSTALL_MODELS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mmc/models")
+
+# The target is mmc_tool because mmc is the header library's name; the binary is called mmc.
+add_executable(mmc_tool main.cpp)
+target_link_libraries(mmc_tool PRIVATE mmc_tool_commands)
+set_target_properties(mmc_tool PROPERTIES
+  OUTPUT_NAME mmc
+  RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(mmc_tool_commands PRIVATE -Wall -Wextra -Wpedantic)
+  target_compile_options(mmc_tool PRIVATE -Wall -Wextra -Wpedantic)
+endif()
+
+if(MMC_INSTALL)
+  install(TARGETS mmc_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

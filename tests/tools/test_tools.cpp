@@ -1,0 +1,174 @@
+// The `mmc` tool's subcommands run in-process: model info on the full-body model, errors and exit codes.
+#include <gtest/gtest.h>
+
+#include "commands.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace mmc::tools {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kModels = std::string(MMC_SOURCE_DIR) + "/models/rajagopal_neck/";
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+Result run(CommandFunction command, const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  Result r;
+  r.code = runWithArgs(command, args, out, err);
+  r.out = out.str();
+  r.err = err.str();
+  return r;
+}
+
+int count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + what.size())) ++n;
+  return n;
+}
+
+/// The whitespace-separated cells after the index of the table row whose second cell is `name` (the row
+/// "  16  knee_angle_r  deg ..." gives {"knee_angle_r", "deg", ...}), or nothing.
+std::vector<std::string> rowCells(const std::string& text, const std::string& name) {
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    std::istringstream words(line);
+    std::vector<std::string> cells;
+    for (std::string w; words >> w;) cells.push_back(w);
+    if (cells.size() >= 2 && cells[1] == name) return {cells.begin() + 1, cells.end()};
+  }
+  return {};
+}
+
+std::string readFile(const fs::path& path) {
+  std::ifstream file(path);
+  std::stringstream s;
+  s << file.rdbuf();
+  return s.str();
+}
+
+fs::path scratchDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("mmc_test_tools_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+TEST(Tools, ModelInfoFullBodyReportsCoordinatesAndMarkers) {
+  const fs::path json = scratchDir("info") / "model.json";
+  const Result r = run(runModelInfo, {"mmc model info", kModels + "rajagopal_neck.urdf", "--markers",
+                                      kModels + "markers_movi87.toml", "--json", json.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_NE(r.out.find("Model        rajagopal_neck\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("DoF          40 independent coordinates, 36 unlocked"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Markers      87 "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Marker set   MOVI_87"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Coordinates (40;"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Markers (87;"), std::string::npos) << r.out;
+  // The knee row: rotational, limits shown in degrees (0 to 120); the four wrist coordinates are locked.
+  EXPECT_EQ(rowCells(r.out, "knee_angle_r"),
+            (std::vector<std::string>{"knee_angle_r", "deg", "0.0", "0.0", "120.0"}));
+  EXPECT_EQ(rowCells(r.out, "pelvis_ty"), (std::vector<std::string>{"pelvis_ty", "m", "0.940", "-1.000", "2.000"}));
+  for (const char* wrist : {"wrist_flex_r", "wrist_dev_r", "wrist_flex_l", "wrist_dev_l"})
+    EXPECT_EQ(rowCells(r.out, wrist).back(), "locked") << wrist;
+
+  ASSERT_TRUE(fs::exists(json));
+  EXPECT_FALSE(fs::exists(json.string() + ".tmp"));
+  const std::string text = readFile(json);
+  EXPECT_EQ(count(text, "\"index\": "), 40);
+  EXPECT_EQ(count(text, "\"offset\": "), 87);
+  EXPECT_NE(text.find("\"degrees_of_freedom\": {\"coordinates\": 40, \"unlocked\": 36"), std::string::npos);
+}
+
+TEST(Tools, ModelInfoThroughTheDispatcher) {
+  const Result r = run(runMmc, {"mmc", "model", "info", kModels + "rajagopal_neck.toml", "--pose", "zero"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("DoF          40 independent coordinates"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Markers      0 "), std::string::npos) << r.out;  // no marker set given
+}
+
+TEST(Tools, MissingMarkerSetFileIsAnErrorNamingIt) {
+  const Result r = run(runModelInfo, {"mmc model info", kModels + "rajagopal_neck.urdf", "--markers",
+                                      "no_such_markers.toml"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err.rfind("mmc model info: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("no_such_markers.toml"), std::string::npos) << r.err;
+  EXPECT_EQ(count(r.err, "\n"), 1) << "one line: " << r.err;
+}
+
+TEST(Tools, MissingModelFileIsAnErrorNamingIt) {
+  const Result r = run(runMmc, {"mmc", "model", "info", "no_such_model.urdf"});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no_such_model.urdf"), std::string::npos) << r.err;
+}
+
+TEST(Tools, ModelInfoOnAPlainUrdf) {
+  const fs::path urdf = scratchDir("plain") / "two_links.urdf";
+  std::ofstream(urdf) << R"(<robot name="two_links">
+  <link name="base"/>
+  <link name="arm"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/><child link="arm"/><origin xyz="0 0 1" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5707963267948966" upper="0.7853981633974483" effort="1" velocity="1"/>
+  </joint>
+</robot>)";
+  const Result r = run(runModelInfo, {"mmc model info", urdf.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Model        two_links\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Bodies       2 (1 with mass, 1 massless links)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Joints       2: 1 revolute, 1 fixed"), std::string::npos) << r.out;
+  EXPECT_EQ(rowCells(r.out, "shoulder"), (std::vector<std::string>{"shoulder", "deg", "0.0", "-90.0", "45.0"}));
+}
+
+TEST(Tools, UnknownCommandExitsTwo) {
+  const Result r = run(runMmc, {"mmc", "frobnicate"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "mmc: unknown command 'frobnicate'; run 'mmc help' for the list of commands\n");
+  const Result nested = run(runMmc, {"mmc", "model", "frobnicate"});
+  EXPECT_EQ(nested.code, 2);
+  EXPECT_NE(nested.err.find("run 'mmc model help'"), std::string::npos) << nested.err;
+}
+
+TEST(Tools, UnknownOptionExitsTwo) {
+  const Result r = run(runModelInfo, {"mmc model info", kModels + "rajagopal_neck.urdf", "--no-such-option"});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--no-such-option"), std::string::npos) << r.err;
+  EXPECT_EQ(run(runModelInfo, {"mmc model info", "m.urdf", "--pose", "sideways"}).code, 2);
+}
+
+TEST(Tools, HelpAndVersion) {
+  for (const std::vector<std::string>& args : {std::vector<std::string>{"mmc"}, {"mmc", "help"}}) {
+    const Result r = run(runMmc, args);
+    EXPECT_EQ(r.code, 0);
+    for (const Command& c : commands()) EXPECT_NE(r.out.find(std::string("  ") + c.name + " "), std::string::npos);
+  }
+  const Result help = run(runMmc, {"mmc", "help", "demo"});
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("--markers"), std::string::npos) << help.out;
+  const Result version = run(runMmc, {"mmc", "--version"});
+  EXPECT_EQ(version.code, 0);
+  EXPECT_EQ(version.out, std::string("mmc ") + kVersion + "\n");
+}
+
+TEST(Tools, DemoRunsOnTheFullBodyModel) {
+  const Result r = run(runDemo, {"mmc demo", "--model", kModels + "rajagopal_neck.urdf", "--markers",
+                                 kModels + "markers_movi87.toml", "--iterations", "50"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* marker : {"rhee", "lhee", "rkne", "lkne", "rhip", "lhip", "head", "rwri", "lwri"})
+    EXPECT_NE(r.out.find(std::string("\n  ") + marker + " "), std::string::npos) << marker << "\n" << r.out;
+  EXPECT_NE(r.out.find("Head above lowest heel: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("us per evaluation"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace mmc::tools

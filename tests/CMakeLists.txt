@@ -18,6 +18,7 @@ find_package(OpenCV QUIET COMPONENTS core calib3d)
 if(OpenCV_FOUND)
   set(MMC_OPENCV_TEST_SOURCES
     camera/test_camera_models.cpp
+    io/test_calibration_toml.cpp
   )
   if(MMC_OPENCV_TEST_SOURCES)
     mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres ${OpenCV_LIBS})

@@ -51,12 +51,10 @@ std::array<double, 4> randomIntrinsics(std::mt19937& rng) {
   return {fx, fx * uniform(rng, 0.95, 1.05), uniform(rng, 300.0, 1000.0), uniform(rng, 200.0, 800.0)};
 }
 
-/// Random Brown-Conrady coefficients [k1, k2, p1, p2, k3]; `mild` keeps the distortion invertible by OpenCV's
-/// fixed-point undistortion over the sampled field of view.
-std::vector<double> randomBrownConrady(std::mt19937& rng, bool with_k3, bool mild) {
-  const double s = mild ? 0.5 : 1.0;
-  return {uniform(rng, -0.4, 0.4) * s, uniform(rng, -0.2, 0.2) * s, uniform(rng, -0.01, 0.01) * s,
-          uniform(rng, -0.01, 0.01) * s, with_k3 ? uniform(rng, -0.1, 0.1) * s : 0.0};
+/// Random Brown-Conrady coefficients [k1, k2, p1, p2, k3] (k3 = 0 unless with_k3).
+std::vector<double> randomBrownConrady(std::mt19937& rng, bool with_k3) {
+  return {uniform(rng, -0.4, 0.4), uniform(rng, -0.2, 0.2), uniform(rng, -0.01, 0.01), uniform(rng, -0.01, 0.01),
+          with_k3 ? uniform(rng, -0.1, 0.1) : 0.0};
 }
 
 std::vector<double> randomFisheye(std::mt19937& rng) {
@@ -115,7 +113,7 @@ TEST(BrownConrady, ProjectMatchesOpenCVWithK3) {
   std::mt19937 rng(1);
   double max_difference = 0.0;
   for (int set = 0; set < kCoefficientSets; ++set) {
-    const std::vector<double> d = randomBrownConrady(rng, true, false);
+    const std::vector<double> d = randomBrownConrady(rng, true);
     max_difference = std::max(max_difference, maxProjectionDifferenceVsOpenCV<BrownConrady>(rng, d, d));
   }
   std::printf("[ measured ] Brown-Conrady (k3) project vs cv::projectPoints: max %.3g px\n", max_difference);
@@ -126,7 +124,7 @@ TEST(BrownConrady, ProjectMatchesOpenCVWithFourCoefficients) {
   std::mt19937 rng(2);
   double max_difference = 0.0;
   for (int set = 0; set < kCoefficientSets; ++set) {
-    const std::vector<double> d = randomBrownConrady(rng, false, false);
+    const std::vector<double> d = randomBrownConrady(rng, false);
     const std::vector<double> cv_d(d.begin(), d.begin() + 4);  // OpenCV's 4-coefficient form (k3 = 0)
     max_difference = std::max(max_difference, maxProjectionDifferenceVsOpenCV<BrownConrady>(rng, d, cv_d));
   }
@@ -175,8 +173,9 @@ TEST(Fisheye, ProjectMatchesOpenCV) {
 // --- undistortion against cv::undistortPoints / cv::fisheye::undistortPoints and the ground truth ------------------
 
 // cv::undistortPoints' default stops after 5 fixed-point iterations (its documentation says so), which is not
-// converged for strong distortion; we give it 200 iterations (TermCriteria COUNT) so that the comparison is about
-// accuracy. Ours is Newton's method, stopping at a step below 1e-12 (at most 50 iterations).
+// converged for strong distortion (up to 11 px off on these coefficients); we give it 200 iterations (TermCriteria
+// COUNT) so that the comparison is about accuracy. Ours is Newton's method, stopping at a step below 1e-12 (at most
+// 50 iterations).
 TEST(BrownConrady, UndistortMatchesOpenCVAndGroundTruth) {
   std::mt19937 rng(5);
   double max_vs_opencv = 0.0;
@@ -184,7 +183,7 @@ TEST(BrownConrady, UndistortMatchesOpenCVAndGroundTruth) {
   int points_tested = 0;
   for (int set = 0; set < kCoefficientSets; ++set) {
     const std::array<double, 4> k = randomIntrinsics(rng);
-    const std::vector<double> d = randomBrownConrady(rng, true, true);
+    const std::vector<double> d = randomBrownConrady(rng, true);
     std::vector<cv::Point2d> distorted_pixels;
     std::vector<std::array<double, 2>> truth;
     for (int i = 0; i < kPointsPerSet; ++i) {
@@ -416,7 +415,7 @@ void checkJacobians(std::mt19937& rng, const char* label, std::vector<double> (*
 TEST(BrownConrady, AnalyticJacobiansMatchAutodiffAndFiniteDifferences) {
   std::mt19937 rng(8);
   checkJacobians<BrownConrady>(
-      rng, "Brown-Conrady", [](std::mt19937& g) { return randomBrownConrady(g, true, false); }, 0.7);
+      rng, "Brown-Conrady", [](std::mt19937& g) { return randomBrownConrady(g, true); }, 0.7);
 }
 
 TEST(BrownConradyK1, AnalyticJacobiansMatchAutodiffAndFiniteDifferences) {
@@ -452,7 +451,7 @@ TEST(CameraModels, FloatProjectionAgreesWithDouble) {
   std::mt19937 rng(11);
   for (int i = 0; i < 100; ++i) {
     const std::array<double, 4> k = randomIntrinsics(rng);
-    const std::vector<double> params = parameterBlock<BrownConrady>(k, randomBrownConrady(rng, true, false));
+    const std::vector<double> params = parameterBlock<BrownConrady>(k, randomBrownConrady(rng, true));
     const std::vector<float> params_f(params.begin(), params.end());
     const cv::Point3d p = pointInField(rng, 0.8);
     const double pd[3] = {p.x, p.y, p.z};
@@ -506,7 +505,7 @@ mmc::Camera randomCamera(std::mt19937& rng, mmc::CameraModelKind kind, const std
   const std::array<double, 4> k = randomIntrinsics(rng);
   std::vector<double> distortion;
   switch (kind) {
-    case mmc::CameraModelKind::BrownConrady: distortion = randomBrownConrady(rng, true, false); break;
+    case mmc::CameraModelKind::BrownConrady: distortion = randomBrownConrady(rng, true); break;
     case mmc::CameraModelKind::BrownConradyK1: distortion = {uniform(rng, -0.3, 0.3)}; break;
     case mmc::CameraModelKind::Fisheye: distortion = randomFisheye(rng); break;
   }

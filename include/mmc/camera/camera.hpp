@@ -98,7 +98,8 @@ struct CameraIntrinsics {
 /// x_cam to a pixel; the same policies are used by triangulation, reconstruction and fitting.
 class Camera {
  public:
-  /// Rotation tolerance: |R^T R - I| (max entry) must not exceed this, and det R > 0.
+  /// Rotation tolerance: |R^T R - I| (max entry) must not exceed this (the messages say 1e-6), and det R > 0.
+  /// Loose enough for matrices written with 7 significant digits, tight enough to catch a wrong matrix.
   static constexpr double kRotationTolerance = 1e-6;
 
   /// A camera from a camera_from_world rotation matrix and translation (m). `distortion` must have
@@ -236,7 +237,7 @@ class Camera {
     const double orthonormality_error =
         (rotation_.transpose() * rotation_ - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
     check(orthonormality_error <= kRotationTolerance, where,
-          "rotation: expected an orthonormal matrix (|R^T R - I| <= ", kRotationTolerance, "), got |R^T R - I| = ",
+          "rotation: expected an orthonormal matrix (max |R^T R - I| <= 1e-6), got max |R^T R - I| = ",
           orthonormality_error);
     check(rotation_.determinant() > 0.0, where, "rotation: expected a proper rotation (det R = +1), got det R = ",
           rotation_.determinant());

@@ -47,6 +47,12 @@ RAJ2016_REL = os.path.join(DATA_REL, "opensim-models", "Models", "Rajagopal", "R
 MOVI_NAMES_REL = os.path.join(DATA_REL, "keypoint-names", "bml_movi_87.txt")
 HALPE_NAMES_REL = os.path.join(DATA_REL, "keypoint-names", "halpe26.txt")
 P2S_IDS_REL = os.path.join(DATA_REL, "keypoint-names", "pose2sim_skeletons_ids.txt")
+# Validation only: OpenSim's own body kinematics (Pose2Sim demo, LSTM model with walker_knee, IK .mot, body CSV)
+P2S_OSIM_DIR_REL = os.path.join(DATA_REL, "pose2sim-demo", "batch_8de51c7", "Pose2Sim", "S00_Demo_BatchSession",
+                                "S00_P00_SingleParticipant", "S00_P00_OpenSim")
+P2S_LSTM_OSIM = "Model_Pose2Sim_LSTM_scaled.osim"
+P2S_LSTM_MOT = "S00_P00_T01_BalancingTrial_filt_butterworth_0-100_LSTM.mot"
+P2S_LSTM_CSV = "S00_P00_T01_BalancingTrial_filt_butterworth_0-100_LSTM.csv"
 
 MODEL_NAME = "rajagopal_neck"
 MODEL_DIR_REL = os.path.join("models", MODEL_NAME)
@@ -177,10 +183,6 @@ TF_IDENTITY = (IDENTITY, ZERO3)
 
 # World (mmc, Z-up) from OpenSim ground (Y-up): Rx(+90 deg), written exactly (Y_osim -> Z_world, Z_osim -> -Y_world).
 WORLD_FROM_OSIM_GROUND = (((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0)), ZERO3)
-
-
-def is_identity(m):
-    return all(m[i][j] == (1.0 if i == j else 0.0) for i in range(3) for j in range(3))
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -444,14 +446,16 @@ class OsimModel:
         x_bm = (joint["R_BM"], joint["p_BM"])
         return tf_mul(tf_mul(x_pf, self.joint_motion(joint, q)), tf_inv(x_bm))
 
-    def body_transforms(self, q):
-        """osim_ground_from_body for every body, q: independent coordinate values (missing ones = 0)."""
+    def body_transforms(self, q, root="ground"):
+        """root_from_body for root and every body below it (default: osim_ground_from_body for all bodies);
+        q: independent coordinate values (missing ones = 0)."""
         full = {c: 0.0 for c in self.coordinates}
         full.update(q)
         full = self.full_coordinates(full)
-        out = {"ground": TF_IDENTITY}
+        out = {root: TF_IDENTITY}
         for j in self.joints:
-            out[j["child"]] = tf_mul(out[j["parent"]], self.parent_from_child(j, full))
+            if j["parent"] in out:
+                out[j["child"]] = tf_mul(out[j["parent"]], self.parent_from_child(j, full))
         return out
 
 
@@ -480,19 +484,23 @@ class UrdfModel:
     def independent_joints(self):
         return [j for j in self.joints if j.type != "fixed" and j.mimic is None]
 
-    def link_transforms(self, q):
-        """world_from_link for every link: child = parent * Origin * Motion(axis, value)."""
-        out = {self.links[0][0]: TF_IDENTITY}
-        values = {}
+    def link_transforms(self, q, root=None):
+        """root_from_link for root and every link below it (default: world_from_link for all links):
+        child = parent * Origin * Motion(axis, value)."""
+        out = {root or self.links[0][0]: TF_IDENTITY}
         for j in self.joints:
+            if j.parent not in out:
+                continue
             if j.type == "fixed":
                 motion = TF_IDENTITY
             else:
                 if j.mimic is None:
-                    v = q[j.name]
+                    v = q.get(j.name, 0.0)
                 else:
-                    v = j.mimic[1] * values[j.mimic[0]] + j.mimic[2]
-                values[j.name] = v
+                    # mimic of an independent joint (it may come later in the chain, e.g. knee translations);
+                    # a 4th element is an exact coupling function, used only by knee_study to isolate effects
+                    qm = q.get(j.mimic[0], 0.0)
+                    v = j.mimic[3](qm) if len(j.mimic) > 3 else j.mimic[1] * qm + j.mimic[2]
                 if j.type == "revolute":
                     motion = (rot_axis(j.axis, v), ZERO3)
                 else:
@@ -504,7 +512,9 @@ class UrdfModel:
 # The knee approximation: how the walker_knee's spline axes become URDF joints.
 KNEE_FIT_RANGE_DEG = (0.0, 100.0)  # least-squares range of the linear fits
 KNEE_FIT_SAMPLES = 1001
-KNEE_MIMIC_TRANSLATIONS = False  # decided from the measured effect (see knee_study and the README)
+# Knee translations as mimic prismatic joints too: decided from the measured effect (knee_study, README): dropping
+# them alone costs up to ~5.5 mm at the ankle over 0-70 deg; linear mimics reduce that to < 1 mm.
+KNEE_MIMIC_TRANSLATIONS = True
 
 
 def fit_through_origin(fn, lo, hi, n):
@@ -522,8 +532,14 @@ def fit_affine(fn, lo, hi, n):
     return m, mf - m * mq
 
 
-def build_urdf(osim, dropped_bodies, knee_rot_fit="origin", knee_translations=KNEE_MIMIC_TRANSLATIONS):
-    """Translate the OpenSim tree into a URDF joint chain (see README 'Structure').
+def build_urdf(osim, dropped_bodies, knee_rot_fit="origin", knee_translations=KNEE_MIMIC_TRANSLATIONS,
+               fit_range_deg=KNEE_FIT_RANGE_DEG):
+    """Translate the OpenSim tree into a URDF joint list (README 'Conventions' and 'Body frames').
+
+    dropped_bodies: bodies (and their joints) left out. knee_rot_fit / knee_translations: how spline-coupled
+    rotation / translation axes become joints: "origin" (mimic m*q, written to the URDF), "affine" (m*q + c),
+    "exact" (the spline itself; only for knee_study, not expressible in URDF), "none" / False (dropped).
+    fit_range_deg: knee range of the least-squares fits.
 
     For a joint P -> B with offset frames F (in P) and M (in B):
       X_PB = X_PF X_FM(q) X_MB.  The URDF link of B is placed at M's origin with B's orientation
@@ -569,27 +585,35 @@ def build_urdf(osim, dropped_bodies, knee_rot_fit="origin", knee_translations=KN
                 cname = ax["coords"][0]
                 lo, hi = coord_range[cname]["range"]
                 f = ax["func"]
-                if isinstance(f, LinearFunction) and f.slope == 1.0 and f.intercept == 0.0 and \
+                if isinstance(f, LinearFunction) and abs(f.slope) == 1.0 and f.intercept == 0.0 and \
                         cname not in [s.get("coord") for s in steps]:
-                    steps.append(dict(name=cname, type="revolute" if is_rot else "prismatic", axis=ax["axis"],
-                                      coord=cname, limit=(lo, hi), rot=is_rot))
+                    # f(q) = +-q about a is q about +-a (the left side writes slope -1 or axis -1).
+                    steps.append(dict(name=cname, type="revolute" if is_rot else "prismatic",
+                                      axis=vscale(f.slope, ax["axis"]), coord=cname, limit=(lo, hi), rot=is_rot))
                 elif isinstance(f, CubicSpline):
-                    # Spline-coupled axis (walker_knee): linear mimic of its coordinate, or dropped.
-                    if not is_rot and not knee_translations:
+                    # Spline-coupled axis (walker_knee): a mimic of its coordinate, or dropped. The fit mode is
+                    # knee_rot_fit for rotation axes and knee_translations for translation axes:
+                    #   "origin" m*q with c = 0 (what is written), "affine" m*q + c, "exact" the spline itself
+                    #   (study only: URDF cannot express it), "none"/False dropped.
+                    mode = knee_rot_fit if is_rot else ("origin" if knee_translations is True else knee_translations)
+                    if mode in ("none", False, None):
                         knee_info.setdefault(j["name"], {})[ax["name"]] = None
                         continue
-                    flo, fhi = math.radians(KNEE_FIT_RANGE_DEG[0]), math.radians(KNEE_FIT_RANGE_DEG[1])
-                    if knee_rot_fit == "origin":
+                    flo, fhi = math.radians(fit_range_deg[0]), math.radians(fit_range_deg[1])
+                    exact_fn = None
+                    if mode == "origin":
                         m, c = fit_through_origin(f, flo, fhi, KNEE_FIT_SAMPLES), 0.0
-                    elif knee_rot_fit == "affine":
+                    elif mode == "affine":
                         m, c = fit_affine(f, flo, fhi, KNEE_FIT_SAMPLES)
-                    else:  # "none": a pure hinge, for comparison only
-                        knee_info.setdefault(j["name"], {})[ax["name"]] = None
-                        continue
+                    elif mode == "exact":
+                        m, c, exact_fn = 0.0, 0.0, f
+                    else:
+                        raise ValueError("unknown knee fit mode %r" % (mode,))
                     suffix = "_rot" + ax["name"][-1] if is_rot else "_trans" + ax["name"][-1]
                     a, b = m * lo + c, m * hi + c
+                    mimic = (cname, m, c) if exact_fn is None else (cname, m, c, exact_fn)
                     steps.append(dict(name=cname + suffix, type="revolute" if is_rot else "prismatic",
-                                      axis=ax["axis"], mimic=(cname, m, c), limit=(min(a, b), max(a, b)),
+                                      axis=ax["axis"], mimic=mimic, limit=(min(a, b), max(a, b)),
                                       rot=is_rot))
                     knee_info.setdefault(j["name"], {})[ax["name"]] = (cname + suffix, m, c)
                 else:
@@ -741,16 +765,18 @@ def build_halpe_markers(seed, halpe, halpe_names):
     Eyes and ears are not in that model and get no marker."""
     out, missing = [], []
     for name in halpe_names:
-        osim_name = "RKnee" if name == "Rknee" else name
+        kp_name = "RKnee" if name == "Rknee" else name
+        # The pipeline feeds Halpe names through joint_renamer too: the mid-hip is the model's CHip.
+        osim_name = "CHip" if kp_name == "Hip" else kp_name
         if osim_name not in halpe.marker_by_name:
-            missing.append(osim_name)
+            missing.append(kp_name)
             continue
         m = halpe.marker_by_name[osim_name]
         body, loc, note = m["body"], m["location"], "Halpe marker " + osim_name
         if osim_name in ("Nose", "Head") and body == "torso":
             loc, body = reexpress(seed, loc, "torso", "head"), "head"
             note += " (moved from torso to head)"
-        out.append(Marker(osim_name, body, loc, "anatomical", source=note))
+        out.append(Marker(kp_name, body, loc, "anatomical", source=note))
     return out, missing
 
 
@@ -878,22 +904,39 @@ def max_diff(a, b):
     return max(vnorm(vsub(u, v)) for u, v in zip(a, b))
 
 
-def knee_study(seed, dropped, side, points):
+# URDF knee variants compared in the README (the first one is what the generator writes).
+KNEE_VARIANTS = [
+    ("chosen", "rotations 2, 3 and translations 1, 2 as mimic m*q (fit through 0 over 0-100 deg)",
+     dict(knee_rot_fit="origin", knee_translations="origin")),
+    ("no_trans", "as chosen, but the translations dropped",
+     dict(knee_rot_fit="origin", knee_translations=False)),
+    ("fit_0_70", "as chosen, but the slopes fitted over 0-70 deg",
+     dict(knee_rot_fit="origin", knee_translations="origin", fit_range_deg=(0.0, 70.0))),
+    ("affine", "rotations as mimic m*q + c (free intercept, 0-100 deg): not exact at q = 0",
+     dict(knee_rot_fit="affine", knee_translations=False)),
+    ("affine_trans", "affine rotations and translations (0-100 deg): not exact at q = 0",
+     dict(knee_rot_fit="affine", knee_translations="affine")),
+    ("hinge", "pure hinge about the flexion axis (splines dropped), for scale",
+     dict(knee_rot_fit="none", knee_translations=False)),
+    ("exact_rot", "spline rotations (not expressible in URDF), translations dropped: the effect of dropping "
+     "the translations alone", dict(knee_rot_fit="exact", knee_translations=False)),
+    ("exact_rot_lin_trans", "spline rotations, translations as mimic m*q: the effect of linear translations alone",
+     dict(knee_rot_fit="exact", knee_translations="origin")),
+    ("exact_all", "splines everywhere: must be 0 (checks the study itself)",
+     dict(knee_rot_fit="exact", knee_translations="exact")),
+]
+
+
+def knee_study(seed, dropped, side, points, variants=KNEE_VARIANTS):
     """Femur-frame positions of points below the knee, exact OpenSim custom joint vs URDF variants, over knee
-    angle ranges. points: list of (label, body, osim_offset). Returns {variant: {range: {label: (max, rms)}}} in mm."""
-    variants = {
-        "origin_rot": dict(knee_rot_fit="origin", knee_translations=False),
-        "origin_rot_trans": dict(knee_rot_fit="origin", knee_translations=True),
-        "affine_rot": dict(knee_rot_fit="affine", knee_translations=False),
-        "affine_rot_trans": dict(knee_rot_fit="affine", knee_translations=True),
-        "hinge": dict(knee_rot_fit="none", knee_translations=False),
-    }
+    angle ranges (0.1 deg steps; other coordinates 0). points: list of (label, body, osim_offset).
+    Returns {variant: {range: {label: (max, rms)}}} in mm; label 'all' = worst point per sample."""
     ranges = {"0-70": 70.0, "0-120": 120.0}
     coord = "knee_angle_" + side
     femur = "femur_" + side
     hi_limit = seed.coordinates[coord]["range"][1]
     results = {}
-    for vname, kw in variants.items():
+    for vname, _, kw in variants:
         urdf, shifts, _ = build_urdf(seed, dropped, **kw)
         results[vname] = {}
         for rname, deg in ranges.items():
@@ -903,13 +946,12 @@ def knee_study(seed, dropped, side, points):
             for i in range(n):
                 qk = min(math.radians(deg) * i / (n - 1), hi_limit)
                 q = {coord: qk}
-                xe = seed.body_transforms(q)
-                xu = urdf.link_transforms(q)
-                fe, fu = tf_inv(xe[femur]), tf_inv(xu[femur])
+                xe = seed.body_transforms(q, root=femur)  # femur_from_body (the femur frame is the same in both)
+                xu = urdf.link_transforms(q, root=femur)
                 worst = 0.0
                 for label, body, off in points:
-                    pe = tf_apply(fe, tf_apply(xe[body], off))
-                    pu = tf_apply(fu, tf_apply(xu[body], vsub(off, shifts[body])))
+                    pe = tf_apply(xe[body], off)
+                    pu = tf_apply(xu[body], vsub(off, shifts[body]))
                     e = vnorm(vsub(pe, pu)) * 1000.0
                     errs[label].append(e)
                     worst = max(worst, e)
@@ -938,6 +980,92 @@ def limb_study(seed, markers, pairs, rng, n=2000):
     return {p: ((dmax[p] - dmin[p]) * 1000.0, vnorm(vsub(q0[idx[p[0]]], q0[idx[p[1]]])) * 1000.0) for p in pairs}
 
 
+def function_signature(f):
+    """Comparable description of an OpenSim function (for model comparison)."""
+    if isinstance(f, LinearFunction):
+        return ("linear", f.slope, f.intercept)
+    if isinstance(f, ConstantFunction):
+        return ("constant", f.value)
+    if isinstance(f, CubicSpline):
+        return ("spline", tuple(f.x), tuple(f.y))
+    if isinstance(f, MultiplierFunction):
+        return ("multiplier", f.scale, function_signature(f.inner))
+    raise ValueError(type(f))
+
+
+def compare_models(a, b):
+    """Kinematic and inertial differences between two OsimModels (markers not compared), as short strings."""
+    out = []
+    for name in a.bodies:
+        if name not in b.bodies:
+            out.append("body %s only in the first" % name)
+        elif a.bodies[name] != b.bodies[name]:
+            for k in ("mass", "com", "inertia"):
+                if a.bodies[name][k] != b.bodies[name][k]:
+                    out.append("body %s %s %s vs %s" % (name, k, a.bodies[name][k], b.bodies[name][k]))
+    out += ["body %s only in the second" % n for n in b.bodies if n not in a.bodies]
+    bj = {j["name"]: j for j in b.joints}
+    for ja in a.joints:
+        jb = bj.get(ja["name"])
+        if jb is None:
+            out.append("joint %s only in the first" % ja["name"])
+            continue
+        for k in ("type", "parent", "child", "p_PF", "euler_PF", "p_BM", "euler_BM", "coords"):
+            if ja[k] != jb[k]:
+                out.append("joint %s %s %s vs %s" % (ja["name"], k, ja[k], jb[k]))
+        sig = lambda j: [(x["name"], x["coords"], x["axis"], function_signature(x["func"])) for x in j["axes"]]
+        if sig(ja) != sig(jb):
+            out.append("joint %s transform axes differ" % ja["name"])
+    names_a = {j["name"] for j in a.joints}
+    out += ["joint %s only in the second" % j["name"] for j in b.joints if j["name"] not in names_a]
+    for c, ca in a.coordinates.items():
+        cb = b.coordinates.get(c)
+        if cb is None:
+            continue
+        for k in ("range", "default", "locked"):
+            if ca[k] != cb[k]:
+                out.append("coordinate %s %s %s vs %s" % (c, k, ca[k], cb[k]))
+    return out
+
+
+def validate_against_opensim(rel_dir=P2S_OSIM_DIR_REL):
+    """Check OsimModel.body_transforms against OpenSim itself: Pose2Sim's demo ships a scaled LSTM model
+    (Rajagopal-type legs with walker_knee: SimmSpline rotations, MultiplierFunction(SimmSpline) translations;
+    CustomJoint spine and shoulders, Pin, Universal and Weld joints, coordinate couplers), an IK .mot and the body
+    origins OpenSim computed from it (CSV, Z-up: x = Z_osim, y = X_osim, z = Y_osim). .mot rotations are in degrees,
+    except the 'coupled' knee_angle_X_beta (left in radians by OpenSim): dependent coordinates are taken from the
+    couplers instead. Returns (frames, bodies, {body: worst origin error in m}) or None if the files are absent."""
+    paths = [project_path(os.path.join(rel_dir, f)) for f in (P2S_LSTM_OSIM, P2S_LSTM_MOT, P2S_LSTM_CSV)]
+    if not all(os.path.exists(p) for p in paths):
+        return None
+    model = OsimModel(os.path.join(rel_dir, P2S_LSTM_OSIM))
+    # OpenSim's motion type: a coordinate driving only translation axes is translational (metres in the .mot)
+    used = [(ax["coords"][0], ax["name"][:3]) for j in model.joints for ax in j["axes"] if ax["coords"]]
+    translational = {c for c, kind in used if kind == "tra"} - {c for c, kind in used if kind == "rot"}
+    dependent = {d for d, _, _ in model.couplers}
+    with open(paths[1]) as f:
+        lines = f.read().split("\n")
+    i = lines.index("endheader")
+    header = [h.strip() for h in lines[i + 1].split("\t")]
+    rows = [[float(v) for v in l.split()] for l in lines[i + 2:] if l.strip()]
+    with open(paths[2]) as f:
+        clines = f.read().split("\n")
+    cheader = [c.strip() for c in clines[0].lstrip("# ").split(",")]
+    crows = [[float(v) for v in l.split(",")] for l in clines[1:] if l.strip()]
+    assert len(rows) == len(crows)
+    worst = {}
+    for r, c in zip(rows, crows):
+        assert abs(r[0] - c[0]) < 1e-6
+        q = {h: (v if h in translational else math.radians(v)) for h, v in zip(header[1:], r[1:])
+             if h in model.coordinates and h not in dependent}
+        x = model.body_transforms(q)
+        for b in model.bodies:
+            p = x[b][1]
+            got = (c[cheader.index(b + "_x")], c[cheader.index(b + "_y")], c[cheader.index(b + "_z")])
+            worst[b] = max(worst.get(b, 0.0), vnorm(vsub(got, (p[2], p[0], p[1]))))
+    return len(rows), len(model.bodies), worst
+
+
 def spline_end_condition_study(seed):
     """Largest difference between OpenSim's (FMM) spline and a natural spline on the walker_knee axes."""
     out = {}
@@ -962,23 +1090,20 @@ def spline_end_condition_study(seed):
 # Rajagopal2015_Halpe.osim (nor in Pose2Sim's models): they are keypoints without a model marker.
 BODY25B_NAMES_1_4 = ["LEye", "REye", "LEar", "REar"]  # OpenPose BODY_25B indices 1-4 (COCO order)
 
-# Limb pairs (skeleton-consistency loss): joint centre to joint centre along one segment. Chosen from the
-# candidates below by the measured distance variation over random poses (printed, and tabulated in the README).
-MOVI_LIMB_CANDIDATES = [
-    ("lhip", "lkne"), ("lkne", "lank"), ("lank", "lfoo"), ("lank", "lhee"), ("lsho", "lelb"), ("lelb", "lwri"),
-    ("lwri", "lhan"), ("rhip", "rkne"), ("rkne", "rank"), ("rank", "rfoo"), ("rank", "rhee"), ("rsho", "relb"),
-    ("relb", "rwri"), ("rwri", "rhan"), ("lhip", "rhip"), ("lsho", "rsho"), ("pelv", "mhip"), ("lhip", "pelv"),
-    ("rhip", "pelv"), ("thor", "lsho"), ("thor", "rsho"), ("thor", "head"), ("pelv", "thor"),
+# Limb pairs (skeleton-consistency loss on reconstructed keypoints): joint centre to joint centre along one
+# bony segment, chosen anatomically (the keypoints' true positions are rigid-ish along these). The generator also
+# measures how much each pair's distance varies *in this model* over random poses (README table): that shows how
+# far the model's virtual-joint markers sit from the model's joint centres, not whether the pair is a bone.
+MOVI_LIMBS = [
+    ("lhip", "lkne"), ("lkne", "lank"), ("lank", "lfoo"), ("lsho", "lelb"), ("lelb", "lwri"), ("lwri", "lhan"),
+    ("rhip", "rkne"), ("rkne", "rank"), ("rank", "rfoo"), ("rsho", "relb"), ("relb", "rwri"), ("rwri", "rhan"),
+    ("lhip", "rhip"),
 ]
-DETECTOR_LIMB_CANDIDATES = [
+DETECTOR_LIMBS = [
     ("LShoulder", "LElbow"), ("LElbow", "LWrist"), ("RShoulder", "RElbow"), ("RElbow", "RWrist"),
-    ("LHip", "LKnee"), ("LKnee", "LAnkle"), ("RHip", "RKnee"), ("RKnee", "RAnkle"),
-    ("LHip", "RHip"), ("LShoulder", "RShoulder"), ("Neck", "LShoulder"), ("Neck", "RShoulder"),
-    ("Nose", "Head"), ("Neck", "Head"), ("Hip", "LHip"), ("Hip", "RHip"),
-    ("LAnkle", "LHeel"), ("LAnkle", "LBigToe"), ("LBigToe", "LSmallToe"), ("LHeel", "LBigToe"),
-    ("RAnkle", "RHeel"), ("RAnkle", "RBigToe"), ("RBigToe", "RSmallToe"), ("RHeel", "RBigToe"),
+    ("LHip", "LKnee"), ("LKnee", "LAnkle"), ("RHip", "RKnee"), ("RKnee", "RAnkle"), ("LHip", "RHip"),
+    ("LAnkle", "LHeel"), ("LBigToe", "LSmallToe"), ("RAnkle", "RHeel"), ("RBigToe", "RSmallToe"),
 ]
-LIMB_MAX_VARIATION_MM = 5.0  # a pair is a limb if its length varies by less than this over the whole range
 
 
 def mirror_pairs(names, left, right):
@@ -996,6 +1121,12 @@ def main():
     halpe_names = read_index_names(HALPE_NAMES_REL)
     p2s = read_pose2sim_tables(P2S_IDS_REL)
     assert len(movi_names) == 87 and len(halpe_names) == 26
+    diff_halpe = compare_models(seed, halpe)
+    diff_raj = compare_models(seed, raj2016)
+    print("seed vs Rajagopal2015_Halpe.osim:", "; ".join(diff_halpe))
+    print("seed vs Rajagopal2016.osim:", "; ".join(diff_raj))
+    # The Halpe markers are placed on the seed's bodies: that needs identical bodies and joint frames.
+    assert all((d.startswith("coordinate") and " locked " in d) or "head" in d for d in diff_halpe), diff_halpe
 
     # --- bodies kept / dropped ---------------------------------------------------------------------------------
     all_marker_bodies = {m["body"] for m in seed.markers} | {m["body"] for m in halpe.markers}
@@ -1074,6 +1205,17 @@ def main():
     print("check: 100 random poses with random knee flexion: max marker difference %.1f mm (median %.1f mm)"
           % (max(d for _, d in fl) * 1000, sorted(d for _, d in fl)[len(fl) // 2] * 1000))
 
+    # --- the exact FK against OpenSim's own output ----------------------------------------------------------------
+    validation = validate_against_opensim()
+    if validation is not None:
+        legs = max(e for b, e in validation[2].items() if not any(k in b for k in ("scap", "humer", "ulna", "radius",
+                                                                                     "hand")))
+        print("check: exact OpenSim FK vs OpenSim BodyKinematics (Pose2Sim LSTM model, %d frames, %d bodies): worst "
+              "body origin %.2g m; pelvis, legs (walker_knee) and spine %.2g m" % (
+                  validation[0], validation[1], max(validation[2].values()), legs))
+        assert max(validation[2].values()) < 1e-5
+        validation = (validation[0], validation[1], max(validation[2].values()), legs)
+
     # --- the knee approximation study ------------------------------------------------------------------------------
     def below_knee_points(side):
         pts = [("ankle centre", "talus_" + side, ZERO3)]
@@ -1086,13 +1228,8 @@ def main():
                 pts.append((m.name, m.body, m.osim_offset))
         return pts
 
-    study = {s: knee_study(seed, dropped, s, below_knee_points(s)) for s in ("r", "l")}
-    for s in ("r", "l"):
-        for v in study[s]:
-            for r in study[s][v]:
-                for k in study[s][v][r]:
-                    other = study["l" if s == "r" else "r"][v][r][k.replace("l" if s == "l" else "r", "r" if s == "l" else "l", 0)] \
-                        if False else None
+    study = {"r": knee_study(seed, dropped, "r", below_knee_points("r")),
+             "l": knee_study(seed, dropped, "l", below_knee_points("l"), KNEE_VARIANTS[:1])}
     print("knee approximation (right knee; femur-frame position error, mm, max / RMS):")
     for v, by_range in study["r"].items():
         line = "   %-17s" % v
@@ -1100,23 +1237,23 @@ def main():
             line += "  %s deg: ankle %.2f/%.2f heel %.2f/%.2f toe %.2f/%.2f all %.2f" % (
                 r, *vals["ankle centre"], *vals["heel (rhee)"], *vals["toe (rtoe)"], vals["all"][0])
         print(line)
-    lr_diff = max(abs(study["r"][v][r]["all"][0] - study["l"][v][r]["all"][0]) for v in study["r"] for r in
-                  study["r"][v])
-    print("   left knee: same figures within %.2g mm" % lr_diff)
+    assert study["r"]["exact_all"]["0-120"]["all"][0] < 1e-9, "knee study machinery broken"
+    lr_diff = max(abs(study["r"][v][r]["all"][0] - study["l"][v][r]["all"][0]) for v in study["l"] for r in
+                  study["l"][v])
+    print("   left knee (chosen variant): same figures within %.2g mm" % lr_diff)
     spline_nat = spline_end_condition_study(seed)
     print("spline end conditions: |FMM (OpenSim) - natural| max on walker_knee_r axes:",
           ", ".join("%s %.3g" % (k, v) for k, v in spline_nat.items()))
 
     # --- limbs -----------------------------------------------------------------------------------------------------
     limb_rng = random.Random(7)
-    movi_limb_var = limb_study(seed, movi_markers, MOVI_LIMB_CANDIDATES, limb_rng)
-    det_cands = [p for p in DETECTOR_LIMB_CANDIDATES if p[0] in halpe_by_name and p[1] in halpe_by_name]
-    det_limb_var = limb_study(seed, halpe_markers, det_cands, limb_rng)
-    movi_limbs = [list(p) for p in MOVI_LIMB_CANDIDATES if movi_limb_var[p][0] < LIMB_MAX_VARIATION_MM]
-    det_limbs = [list(p) for p in det_cands if det_limb_var[p][0] < LIMB_MAX_VARIATION_MM]
-    print("limb candidates (length at zero pose, variation over random poses, mm):")
+    movi_limb_var = limb_study(seed, movi_markers, MOVI_LIMBS, limb_rng)
+    det_limb_var = limb_study(seed, halpe_markers, DETECTOR_LIMBS, limb_rng)
+    movi_limbs = [list(p) for p in MOVI_LIMBS]
+    det_limbs = [list(p) for p in DETECTOR_LIMBS]
+    print("limbs: model length at the zero pose / its variation over 2000 random poses within limits (mm):")
     for p, (var, l0) in list(movi_limb_var.items()) + list(det_limb_var.items()):
-        print("   %-22s %7.1f %7.1f %s" % ("-".join(p), l0, var, "limb" if var < LIMB_MAX_VARIATION_MM else ""))
+        print("   %-22s %7.1f %7.1f" % ("-".join(p), l0, var))
 
     # --- write the URDF ------------------------------------------------------------------------------------------
     write_text(os.path.join(MODEL_DIR_REL, MODEL_NAME + ".urdf"), urdf_xml)
@@ -1215,29 +1352,396 @@ def main():
            "# the URDF reproduces these values to < 1e-12 m; with knee flexion the URDF differs (mimic approximation).",
            "coordinates " + " ".join(urdf_coords),
            "markers " + " ".join(m.name for m in movi_markers)]
+    ref_knees = []
     for k in range(8):
         q = random_pose(ref_rng, urdf_coords, ranges, k < 4)
         e = exact_world_markers(seed, movi_markers, q)
         ref.append("pose " + " ".join(fnum(q[c]) for c in urdf_coords))
         ref.append("exact " + " ".join(fnum(x) for p in e for x in p))
         u = urdf_world_markers(urdf, shifts, movi_markers, q)
+        ref_knees.append((math.degrees(q["knee_angle_r"]), math.degrees(q["knee_angle_l"]), max_diff(e, u)))
         print("reference pose %d: knees %.1f / %.1f deg, URDF - exact max %.3g m" % (
             k, math.degrees(q["knee_angle_r"]), math.degrees(q["knee_angle_l"]), max_diff(e, u)))
     write_text(REFERENCE_REL, "\n".join(ref) + "\n")
 
     # --- README --------------------------------------------------------------------------------------------------
-    readme = make_readme(seed, halpe, raj2016, urdf, shifts, moved, dropped, knee_info, study, spline_nat,
-                         worst_zero, fl, movi_markers, seed_unused, halpe_markers, halpe_missing, body25b_missing,
-                         coco17_missing, movi_limb_var, det_limb_var, locked, defaults, tiny_defaults, groups,
-                         urdf_coords)
+    ctx = dict(seed=seed, halpe=halpe, raj2016=raj2016, urdf=urdf, shifts=shifts, moved=moved, dropped=dropped,
+               knee_info=knee_info, study=study, spline_nat=spline_nat, worst_zero=worst_zero,
+               worst_zero_printed=worst_zero_printed, flexed=fl, movi_markers=movi_markers, seed_unused=seed_unused,
+               halpe_markers=halpe_markers, halpe_missing=halpe_missing, body25b_missing=body25b_missing,
+               coco17_missing=coco17_missing, movi_limb_var=movi_limb_var, det_limb_var=det_limb_var,
+               locked=locked, defaults=defaults, tiny_defaults=tiny_defaults, groups=groups, urdf_coords=urdf_coords,
+               real_bodies=real_bodies, body25b_names=body25b_names, coco17_names=coco17_names,
+               ref_knees=ref_knees, diff_halpe=diff_halpe, diff_raj=diff_raj, validation=validation)
+    readme = make_readme(ctx)
     write_text(os.path.join(MODEL_DIR_REL, "README.md"), readme)
     print("wrote %s, %s, 4 marker sets, 4 keypoint sets, README.md, %s" % (
         os.path.join(MODEL_DIR_REL, MODEL_NAME + ".urdf"), os.path.join(MODEL_DIR_REL, MODEL_NAME + ".toml"),
         REFERENCE_REL))
 
 
-def make_readme(*args):
-    return "README placeholder\n"
+def fit_residual(fn, m, c, deg_hi):
+    """max |spline(q) - (m q + c)| for q in [0, deg_hi] (0.1 deg steps), in the spline's units."""
+    n = int(round(deg_hi * 10)) + 1
+    return max(abs(fn(math.radians(deg_hi) * i / (n - 1)) - (m * math.radians(deg_hi) * i / (n - 1) + c))
+               for i in range(n))
+
+
+def md_table(header, rows):
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def make_readme(ctx):
+    """The model's README: what it is, where each number comes from, and every approximation with its
+    measured effect. All figures are computed by this script, so the README always matches the files."""
+    seed, halpe, raj = ctx["seed"], ctx["halpe"], ctx["raj2016"]
+    urdf, shifts = ctx["urdf"], ctx["shifts"]
+    study = ctx["study"]
+    n_links = len(urdf.links)
+    n_massless = sum(1 for _, i in urdf.links if i is None)
+    n_mimic = sum(1 for j in urdf.joints if j.mimic is not None)
+    seed_rel = SEED_REL.replace(os.sep, "/")
+    halpe_rel = HALPE_REL.replace(os.sep, "/")
+    raj_rel = RAJ2016_REL.replace(os.sep, "/")
+    L = []
+    w = L.append
+
+    w("# rajagopal_neck: full-body model for mmc")
+    w("")
+    w("Generated by `tools/models/generate_rajagopal_neck.py` (run it from the project root; it rewrites every file "
+      "below byte for byte and prints its checks). Do not edit the generated files by hand.")
+    w("")
+    w("## What it is")
+    w("")
+    w("The kinematic skeleton of the model the published pipeline fitted (Cotton et al. 2023, "
+      "IntelligentSensingAndRehabilitation/MultiCameraTracking, `NimbleModels/Rajagopal_Neck_mbl_movi_87_rev15.osim`): "
+      "the Rajagopal et al. 2016 full-body model without muscles, plus a separate `head` body on a 3-DOF neck "
+      "(`head_torso`: neck_flexion, neck_bending, neck_rotation), and the 85 MOVI-named markers of that file. "
+      "It has %d bodies and %d coordinates, %d of them independent (`knee_angle_{r,l}_beta` drive the patellae "
+      "through coordinate couplers)." % (len(seed.bodies), len(seed.coordinates), len(seed.independent_coordinates())))
+    w("")
+    w("As URDF (`rajagopal_neck.urdf`): %d links (%d real bodies with OpenSim's inertia, %d massless chain links, "
+      "`ground`, `ground_opensim`), %d joints: 1 fixed (`ground_yup`), %d independent ones named after the OpenSim "
+      "coordinates (%d revolute, 3 prismatic) and %d mimic joints for the knee. No visuals, no collisions."
+      % (n_links, len(ctx["real_bodies"]), n_massless - 2, len(urdf.joints), len(ctx["urdf_coords"]),
+         len(ctx["urdf_coords"]) - 3, n_mimic))
+    w("")
+    w("| file | content |")
+    w("|---|---|")
+    w("| `rajagopal_neck.urdf` | the tree; inertial data from the seed .osim |")
+    w("| `rajagopal_neck.toml` | sidecar: locked coordinates, non-zero defaults, scale groups |")
+    w("| `markers_movi87.toml` | MOVI_87 (87 markers, bml_movi_87 order) |")
+    w("| `markers_halpe26.toml` | HALPE_26 (%d of 26 keypoints have a marker) |" % len(ctx["halpe_markers"]))
+    w("| `markers_body25b.toml` | BODY_25B (%d of 25) |" % (25 - len(ctx["body25b_missing"])))
+    w("| `markers_coco17.toml` | COCO_17 (%d of 17) |" % (17 - len(ctx["coco17_missing"])))
+    w("| `../keypoints/{movi87,halpe26,body25b,coco17}.toml` | keypoint orders, limb pairs, left/right pairs |")
+    w("| `../../tests/data/rajagopal_neck_fk_reference.txt` | world marker positions by the exact OpenSim semantics |")
+    w("")
+    w("## Where the numbers come from")
+    w("")
+    w("- Segment frames, joint offsets (`p_PF`, `R_PF`, `p_BM`, `R_BM`), joint axes, coordinate ranges, locks, "
+      "defaults, masses, mass centres, inertias, MOVI marker locations and `<fixed>` flags: `%s` "
+      "(MultiCameraTracking b88115e; repository GPL-3, used as a source of facts only; no code taken)." % seed_rel)
+    w("- Halpe-26 marker locations: `%s`. Same bodies, inertias, joint frames, axes and ranges as the seed "
+      "(compared by the script); its only differences: %s." % (halpe_rel, "; ".join(ctx["diff_halpe"])))
+    w("- Keypoint orders: `keypoint-names/bml_movi_87.txt`, `halpe26.txt`, `pose2sim_skeletons_ids.txt` "
+      "(BODY_25B and COCO_17 indices 1-4 are the eyes and ears, LEye REye LEar REar, as in OpenPose/COCO; "
+      "Pose2Sim's tables leave them out).")
+    w("- MOVI name -> seed marker name: PosePipeline's `normalized_joint_name_dictionary['bml_movi_87']` "
+      "(pose_pipeline/wrappers/bridging.py: lhee -> 'Left Heel', ltoe -> 'Left Big Toe', head -> 'Head', "
+      "pelv -> 'Pelvis', thor -> 'Sternum', lank/lelb/lhip/lhan/lkne/lsho/lwri/lfoo -> 'Left Ankle'/'Left Elbow'/"
+      "'Left Hip'/'Left Hand'/'Left Knee'/'Left Shoulder'/'Left Wrist'/'Left Foot', right alike) followed by "
+      "MultiCameraTracking's `joint_renamer` (multi_camera/analysis/biomechanics/opensim.py: 'Sternum' -> 'Neck', "
+      "'Right ' -> 'R', 'Left ' -> 'L', 'Little' -> 'Small', 'Pelvis' -> 'CHip', spaces removed). So "
+      "rhee = RHeel, rtoe = RBigToe, pelv = CHip, thor = Neck (the seed's `sternum` is the MOVI surface marker "
+      "`sternum`), rsho = RShoulder (on the torso), rfoo = RFoot, and so on.")
+    w("- The marker kind: nimblephysics' OpenSim parser (the seed's fitter, AddBiomechanics' engine) puts markers "
+      "with `<fixed>true</fixed>` in its anatomical list and the others in its tracking list; the same rule here.")
+    w("- `%s` is only compared (seed listed first): %s. Everything else kinematic and inertial is equal."
+      % (raj_rel, "; ".join(ctx["diff_raj"])))
+    w("")
+    w("## Conventions")
+    w("")
+    w("- `ground` is the mmc world (Z-up). `ground_yup` (fixed, rpy = (pi/2, 0, 0), i.e. Rx(+90 deg)) leads to "
+      "`ground_opensim`, OpenSim's Y-up ground: Y_osim -> Z_world, Z_osim -> -Y_world, X unchanged.")
+    w("- URDF semantics: child_link = parent_link * Origin(xyz, rpy) * Motion(axis, q), rpy = Rz(yaw) Ry(pitch) "
+      "Rx(roll). Numbers are printed as Python `repr` (shortest decimal that round-trips, <= 17 digits).")
+    w("- OpenSim semantics (the script's reference FK): X_parent_child = X_PF * X_FM(q) * inv(X_BM); offset "
+      "orientations are body-fixed X-Y-Z Euler angles; CustomJoint X_FM: rotation Rot(a1,f1) Rot(a2,f2) Rot(a3,f3), "
+      "translation sum f_i a_i in F; PinJoint Rot(Z, q); UniversalJoint Rot(X, q1) Rot(Y, q2).")
+    w("- A multi-axis joint is a chain of URDF joints, one per transform axis, in OpenSim's order (translations, "
+      "then rotation1, 2, 3), through massless links `<joint>_link` (no `<inertial>`). The first joint of a chain "
+      "carries X_PF in its origin; the last carries R_MB (= R_BM^T) in its origin and its axis is R_BM * a "
+      "(Motion(a, q) [R_MB, 0] = [R_MB, 0] Motion(R_BM a, q)). A left-side `LinearFunction` slope of -1 "
+      "becomes a negated axis. Translation axes with constant 0 and rotation axes with constant 0 add nothing.")
+    w("- Joint limits = OpenSim coordinate ranges; effort 1000 and velocity 100 are placeholders (no dynamics here).")
+    w("- The independent joints in URDF document order (also the order of the FK reference file): "
+      + ", ".join("`%s`" % c for c in ctx["urdf_coords"]) + ".")
+    w("")
+    w("## Body frames: which origins moved")
+    w("")
+    w("Every real body keeps OpenSim's body-frame orientation exactly. Its URDF origin is OpenSim's origin, except "
+      "where the joint's child offset has a non-zero translation p_BM: there the link origin is the joint centre "
+      "(the M origin), axes unchanged. Reason: mmc scales a body component-wise in its own axes about its own "
+      "origin; OpenSim scales p_BM and the markers with the child's factors, so child geometry relative to the "
+      "joint centre scales alike either way. Every marker and the mass centre on a moved body are re-expressed as "
+      "offset - p_BM, and a child joint's parent offset on it as p_PF - p_BM.")
+    w("")
+    rows = [("`%s`" % b, "`%s`" % j["name"], ", ".join("%.7f" % v for v in p), "%.3f" % (vnorm(p) * 1000.0))
+            for b, p in ctx["moved"] for j in [seed.joint_of_child[b]]]
+    w(md_table(["body", "joint", "p_BM (m, body axes): link origin = OpenSim origin + p_BM", "|p_BM| (mm)"], rows))
+    w("")
+    w("All other bodies: p_BM = 0, origin unchanged. Note the neck's parent offset in the torso (%s) and p_BM in the "
+      "head (%s) differ by %.3g m: at neutral neck the head's OpenSim origin is that far above the torso's."
+      % (fnum(seed.joint_of_child["head"]["p_PF"][1]), fnum(seed.joint_of_child["head"]["p_BM"][1]),
+         seed.joint_of_child["head"]["p_PF"][1] - seed.joint_of_child["head"]["p_BM"][1]))
+    w("")
+    w("## What is approximated, with measured effect sizes")
+    w("")
+    w("### 1. The knee (walker_knee_r / walker_knee_l)")
+    w("")
+    w("OpenSim: rotation1 about X = knee_angle (linear 1, 0; left side axis -X); rotation2 about Z and rotation3 "
+      "about Y are SimmSplines of knee_angle (rotation3 reaches %.3f rad = %.1f deg at 90 deg); translation1 (along Y) "
+      "and translation2 (along Z) are SimmSplines up to %.1f mm and %.1f mm; translation3 = 0."
+      % (seed.joints[2]["axes"][2]["func"](math.pi / 2), math.degrees(seed.joints[2]["axes"][2]["func"](math.pi / 2)),
+         max(abs(v) for v in seed.joints[2]["axes"][3]["func"].y) * 1000,
+         max(abs(v) for v in seed.joints[2]["axes"][4]["func"].y) * 1000))
+    w("")
+    kr = ctx["knee_info"]["walker_knee_r"]
+    w("URDF, in OpenSim's order (translations in F first, then the rotations): `%s` (prismatic along Y of F) and "
+      "`%s` (along Z of F), `knee_angle_X` (revolute about X of F, the independent one), `%s` (about Z) and `%s` "
+      "(about R_BM * Y); all but `knee_angle_X` are `<mimic joint=\"knee_angle_X\" multiplier=\"m\" "
+      "offset=\"0\"/>` (X = r, l). m is the least-squares slope of the spline through the origin over knee %g-%g deg "
+      "(%d uniform samples). The offset is fixed at 0 because the splines are 0 at 0: the standing pose, where "
+      "markers are placed and scaled, stays exact (checked to 1e-12 m below); a free intercept is better on average "
+      "but wrong at full extension (variants `affine` below)."
+      % (kr["translation1"][0].replace("_r_", "_X_"), kr["translation2"][0].replace("_r_", "_X_"),
+         kr["rotation2"][0].replace("_r_", "_X_"), kr["rotation3"][0].replace("_r_", "_X_"),
+         KNEE_FIT_RANGE_DEG[0], KNEE_FIT_RANGE_DEG[1], KNEE_FIT_SAMPLES))
+    w("")
+    rows = []
+    for jn in ("walker_knee_r", "walker_knee_l"):
+        j = [x for x in seed.joints if x["name"] == jn][0]
+        for ax in j["axes"]:
+            info = ctx["knee_info"][jn].get(ax["name"])
+            if not info:
+                continue
+            name, m, c = info
+            is_rot = ax["name"].startswith("rotation")
+            k = 180.0 / math.pi if is_rot else 1000.0
+            ma, ca = fit_affine(ax["func"], 0.0, math.radians(KNEE_FIT_RANGE_DEG[1]), KNEE_FIT_SAMPLES)
+            rows.append(("`%s`" % name, ax["name"], fnum(m) + (" rad/rad" if is_rot else " m/rad"),
+                         "%.3f / %.3f %s" % (fit_residual(ax["func"], m, c, 70.0) * k,
+                                             fit_residual(ax["func"], m, c, 120.0) * k, "deg" if is_rot else "mm"),
+                         "%.6f, %.6f" % (ma, ca)))
+    w(md_table(["mimic joint", "OpenSim axis", "multiplier m (offset 0)", "max fit error 0-70 / 0-120 deg",
+                "free-intercept fit (m, c), for comparison"], rows))
+    w("")
+    sr = study["r"]
+    knee_r = [x for x in seed.joints if x["name"] == "walker_knee_r"][0]
+    rot3_err_70 = fit_residual(knee_r["axes"][2]["func"], kr["rotation3"][1], kr["rotation3"][2], 70.0) * 180 / math.pi
+    w("Why the translations are kept (as linear mimics) rather than dropped: with exact spline rotations, dropping "
+      "the translations alone (`exact_rot`) moves the ankle by up to %.1f mm (RMS %.1f) over 0-70 deg and %.1f mm "
+      "over 0-120 deg; linear mimics cut that to %.1f / %.1f mm (`exact_rot_lin_trans`). Within the whole "
+      "approximation they improve the ankle RMS from %.1f to %.1f mm and the heel RMS from %.1f to %.1f mm over "
+      "0-70 deg (`no_trans` vs `chosen`); the toes are dominated by the rotation3 fit either way. Set "
+      "`KNEE_MIMIC_TRANSLATIONS = False` in the script to drop them."
+      % (sr["exact_rot"]["0-70"]["ankle centre"][0], sr["exact_rot"]["0-70"]["ankle centre"][1],
+         sr["exact_rot"]["0-120"]["ankle centre"][0], sr["exact_rot_lin_trans"]["0-70"]["ankle centre"][0],
+         sr["exact_rot_lin_trans"]["0-120"]["ankle centre"][0], sr["no_trans"]["0-70"]["ankle centre"][1],
+         sr["chosen"]["0-70"]["ankle centre"][1], sr["no_trans"]["0-70"]["heel (rhee)"][1],
+         sr["chosen"]["0-70"]["heel (rhee)"][1]))
+    w("")
+    w("Effect: position error relative to the femur frame, exact OpenSim custom joint vs URDF, knee angle swept in "
+      "0.1 deg steps, all other coordinates 0; ankle = ankle joint centre (talus origin), heel = `rhee` (RHeel), "
+      "toe = `rtoe` (RBigToe), all = worst of ankle, heel, toe and every other MOVI marker on tibia, talus, calcn, "
+      "toes. Right knee; the left knee (chosen variant) gives the same figures within %.1g mm." %
+      max(abs(study["r"]["chosen"][r]["all"][0] - study["l"]["chosen"][r]["all"][0]) for r in ("0-70", "0-120")))
+    w("")
+    rows = []
+    for vname, desc, _ in KNEE_VARIANTS:
+        for r, label in (("0-70", "0-70 (walking)"), ("0-120", "0-120 (full range)")):
+            v = study["r"][vname][r]
+            rows.append(("**%s**" % vname if vname == "chosen" else vname, label,
+                         "%.1f / %.1f" % v["ankle centre"], "%.1f / %.1f" % v["heel (rhee)"],
+                         "%.1f / %.1f" % v["toe (rtoe)"], "%.1f / %.1f" % v["all"]))
+    w(md_table(["variant", "knee range (deg)", "ankle max / RMS (mm)", "heel max / RMS (mm)", "toe max / RMS (mm)",
+                "all max / RMS (mm)"], rows))
+    w("")
+    for vname, desc, _ in KNEE_VARIANTS:
+        w("- `%s`: %s" % (vname, desc))
+    w("")
+    w("Whole-body check printed by the script: at 100 random poses with both knees at 0 all %d markers "
+      "(MOVI + Halpe) agree between the URDF and the exact OpenSim FK to %.2g m (%.2g m after re-reading the written "
+      "URDF text); at 100 random poses with random knee flexion the worst marker differs by %.1f mm (median of the "
+      "per-pose worst %.1f mm). Conclusion: the URDF knee is exact standing and good to a few mm at the ankle in "
+      "gait, but the foot's orientation (tibial rotation) is off by up to %.1f deg over 0-70 deg; where that matters, "
+      "use the exact walker_knee (mmc's planned .osim import with spline-coupled custom joints) rather than the "
+      "linear mimics."
+      % (len(ctx["movi_markers"]) + len(ctx["halpe_markers"]), ctx["worst_zero"], ctx["worst_zero_printed"],
+         max(d for _, d in ctx["flexed"]) * 1000, sorted(d for _, d in ctx["flexed"])[len(ctx["flexed"]) // 2] * 1000,
+         rot3_err_70))
+    w("")
+    if ctx["validation"] is not None:
+        v = ctx["validation"]
+        w("The exact OpenSim FK of the script was itself checked against OpenSim: Pose2Sim's demo ships a scaled "
+          "model with the same walker_knee (SimmSpline rotations, MultiplierFunction(SimmSpline) translations), "
+          "CustomJoint spine and shoulders, Pin, Universal and Weld joints and couplers, an IK `.mot` and the body "
+          "origins OpenSim computed from it (`%s/%s`). Over its %d frames the script reproduces all %d body origins "
+          "to %.2g m (pelvis, legs and spine to %.2g m; the .mot's 8-decimal values limit this)."
+          % (P2S_OSIM_DIR_REL.replace(os.sep, "/"), P2S_LSTM_CSV, v[0], v[1], v[2], v[3]))
+        w("")
+    w("### 2. SimmSpline end conditions (affects the exact reference, not the URDF)")
+    w("")
+    w("OpenSim's SimmSpline is not a natural spline: it uses the Forsythe-Malcolm-Moler end conditions (third "
+      "derivative at each end = that of the cubic through the four end knots) and extrapolates linearly. The "
+      "script implements exactly that. A natural spline through the same knots differs on the walker_knee_r axes by "
+      "up to " + ", ".join("%s %.2g %s" % (k, v, "rad" if k.startswith("rot") else "m")
+                           for k, v in ctx["spline_nat"].items())
+      + " (about 0.1 mm at the toes): far above a 1e-12 test tolerance, so a C++ reproduction of "
+      "`rajagopal_neck_fk_reference.txt` must use the FMM end conditions.")
+    w("")
+    pm = seed.bodies["patella_r"]["mass"]
+    total = sum(b["mass"] for b in seed.bodies.values())
+    w("### 3. Patellae dropped")
+    w("")
+    w("`patella_r`/`patella_l` (patellofemoral joints, coordinates `knee_angle_X_beta` = knee_angle_X through "
+      "CoordinateCouplerConstraints) carry no marker in either source model (checked), so they and their joints are "
+      "left out. Mass lost: %s kg each, %.2f %% of the model's %.3f kg; no effect on any marker." %
+      (fnum(pm), 200.0 * pm / total, total))
+    w("")
+    w("### 4. Smaller things")
+    w("")
+    w("- Neck defaults: the seed stores " + ", ".join("%s = %s" % (c, fnum(v)) for c, v in ctx["tiny_defaults"])
+      + " (numerical residue of a fit); they are treated as 0 and not listed in `[coordinates.default]`.")
+    w("- `head_torso` translations are MultiplierFunction(scale %s) of Constant 0 (OpenSim's scaling wrapper): "
+      "identically 0, nothing lost." % fnum(seed.joint_of_child["head"]["axes"][3]["func"].scale))
+    w("- Orientation of offset frames is exact: where F and M have identical Euler triples (Rajagopal's convention for "
+      "pin joints) the product R_PF R_MB is written as exact identity; elsewhere the matrix product is converted to "
+      "rpy and checked to round-trip to 1e-14.")
+    w("- Limits of the mimic joints are the image of the knee range (URDF requires a limit on a revolute joint).")
+    w("- KDL's URDF parser ignores `<mimic>` (treats them as independent joints); urdfdom reads them. mmc's "
+      "URDF reader must apply them.")
+    w("- The seed's fitter scales each hand uniformly (nimble `setScaleGroupUniformScaling(hand)`); the sidecar has "
+      "no key for that, so `hand_X` is an ordinary 3-factor group here.")
+    w("")
+    w("## Sidecar (`rajagopal_neck.toml`)")
+    w("")
+    w("- `locked`: " + ", ".join(ctx["locked"]) + " (the seed's `<locked>true</locked>`).")
+    w("- `[coordinates.default]`: " + ", ".join("%s = %s" % (c, fnum(v)) for c, v in ctx["defaults"])
+      + " (OpenSim Y-up height, i.e. along `ground_opensim` Y = world Z).")
+    w("- `[scale_groups]`: one group per body, left and right separate, except `forearm_X` = ulna_X + radius_X "
+      "(the seed's fitter groups them: `autogroupSymmetricPrefixes(\"ulna\", \"radius\")`; it also groups left with "
+      "right, which mmc does not). Massless links are in no group.")
+    w("")
+    w("## Marker sets")
+    w("")
+    kinds = {}
+    for m in ctx["movi_markers"]:
+        kinds[m.kind] = kinds.get(m.kind, 0) + 1
+    tracking = [m.name for m in ctx["movi_markers"] if m.kind == "tracking"]
+    w("**MOVI_87**: 83 seed markers through the renaming above, in bml_movi_87 order. The seed's "
+      + " and ".join("`%s`" % n for n in ctx["seed_unused"])
+      + " (humerus origins = shoulder joint centres, `fixed` false) are not MOVI keypoints and are left out; "
+      "lsho/rsho are the seed's LShoulder/RShoulder on the torso. Four keypoints the seed lacks are added:")
+    w("")
+    for m in ctx["movi_markers"]:
+        if m.source.startswith("added"):
+            w("- `%s` on `%s` at (%s): %s" % (m.name, m.body, ", ".join("%.5f" % v for v in
+                                                                         vsub(m.osim_offset, shifts[m.body])),
+                                               m.source[len("added: "):]))
+    w("")
+    w("The wrist centre is expressed in the radius, the body of the two wrist markers it is made from (the wrist is "
+      "locked in the seed, so radius and hand move together anyway). The hand centre is the hand's mass centre, on "
+      "the hand's long axis about 7 cm distal to the hand origin (the radius-hand joint), roughly mid-palm.")
+    w("")
+    w("Kinds: %d anatomical, %d tracking. Tracking (seed `fixed` false: soft tissue): %s. The four added points are "
+      "anatomical. Weights: 1.0 for all (no IK task weights ship with the seed)." %
+      (kinds.get("anatomical", 0), kinds.get("tracking", 0), ", ".join(tracking)))
+    w("")
+    halpe_flags = {}
+    for m in ctx["halpe_markers"]:
+        osim_name = "CHip" if m.name == "Hip" else m.name
+        halpe_flags[m.name] = halpe.marker_by_name[osim_name]["fixed"]
+    w("**HALPE_26**: the 22 markers of the Halpe model, in halpe26 order, named by keypoint (halpe26.txt spells "
+      "index 14 `Rknee`; Pose2Sim and the .osim use `RKnee`, used here). Keypoint `Hip` (mid-hip) is the model's "
+      "`CHip` (joint_renamer maps 'Pelvis' to it). No marker for %s (not in the Halpe model, nor in Pose2Sim's "
+      "models). The Halpe model has no head body: its `Nose` and `Head` (head top) sit on the torso; here they are "
+      "on `head`, at the same place at neutral neck (re-expressed with the exact FK at the zero pose). The Halpe "
+      "`Neck` stays on the torso (it is below the neck joint). `RAnkle`/`LAnkle` are on the tibia in this model and "
+      "were re-expressed for the tibia's origin move. All Halpe-derived markers are anatomical (detector keypoints "
+      "are landmarks or joint centres; in the .osim %d of them have `fixed` true, %s none, %s no flag)."
+      % (", ".join(ctx["halpe_missing"]), len([f for f in halpe_flags.values() if f is True]),
+         len([f for f in halpe_flags.values() if f is False]),
+         ", ".join("`%s`" % n for n, f in halpe_flags.items() if f is None) or "none"))
+    w("")
+    w("**BODY_25B** and **COCO_17**: the Halpe markers by keypoint name (same offsets). BODY_25B 17 `Neck` "
+      "(OpenPose's UpperNeck) and 18 `Head` (HeadTop) use Halpe `Neck` and `Head`; OpenPose's upper neck is "
+      "probably somewhat higher than Halpe's neck point (not measured). No Halpe counterpart and no marker: "
+      "BODY_25B %s; COCO_17 %s. They remain in the keypoint sets (detectors output them) but have no model marker; "
+      "no position was invented for them." % (", ".join(ctx["body25b_missing"]), ", ".join(ctx["coco17_missing"])))
+    w("")
+    # MOVI vs Halpe correspondences
+    mm = {m.name: m for m in ctx["movi_markers"]}
+    hm = {m.name: m for m in ctx["halpe_markers"]}
+    pairs = [("rhip", "RHip"), ("rkne", "RKnee"), ("rank", "RAnkle"), ("rhee", "RHeel"), ("rtoe", "RBigToe"),
+             ("rsho", "RShoulder"), ("relb", "RElbow"), ("rwri", "RWrist"), ("pelv", "Hip"), ("thor", "Neck"),
+             ("head", "Head")]
+    x0 = seed.body_transforms({})
+    rows = []
+    for a, b in pairs:
+        pa = tf_apply(x0[mm[a].body], mm[a].osim_offset)
+        pb = tf_apply(x0[hm[b].body], hm[b].osim_offset)
+        rows.append(("`%s` (%s)" % (a, mm[a].body), "`%s` (%s)" % (b, hm[b].body),
+                     "%.1f" % (vnorm(vsub(pa, pb)) * 1000)))
+    w("The two sources place the 'same' joint points differently (distance at the zero pose):")
+    w("")
+    w(md_table(["MOVI", "Halpe", "distance (mm)"], rows))
+    w("")
+    def centre_dist(marker, joint_name):
+        """Distance (mm) at the zero pose from a MOVI or Halpe marker to a joint centre (origin of F)."""
+        mk = mm.get(marker) or hm[marker]
+        jt = [j for j in seed.joints if j["name"] == joint_name][0]
+        centre = tf_apply(x0[jt["parent"]], jt["p_PF"])
+        return vnorm(vsub(tf_apply(x0[mk.body], mk.osim_offset), centre)) * 1000.0
+
+    w("## Keypoint sets (`models/keypoints/`)")
+    w("")
+    w("`keypoints` in detector output order; `left_right` = every l*/r* (L*/R*) twin pair; `limbs` = joint centre to "
+      "joint centre along one bony segment, for a skeleton-consistency loss on reconstructed keypoints: MOVI "
+      "hip-knee, knee-ankle, ankle-foot, shoulder-elbow, elbow-wrist, wrist-hand per side and hip-hip; detector sets "
+      "shoulder-elbow, elbow-wrist, hip-knee, knee-ankle per side, hip-hip and, where present, ankle-heel and "
+      "big toe-small toe. Chosen anatomically. How much these distances vary *in this model* over 2000 random poses "
+      "within all limits. It shows where the model's virtual-joint markers sit off the model's joint centres: at "
+      "the zero pose the seed's `rhip` is %.0f mm from the hip joint centre (Halpe `RHip` %.0f mm), `rsho` %.0f mm "
+      "from the shoulder joint centre (Halpe `RShoulder` %.0f mm), so e.g. hip-knee varies by %.0f mm in the model. "
+      "Real keypoint data need not behave like this, which is why the pairs are chosen anatomically:"
+      % (centre_dist("rhip", "hip_r"), centre_dist("RHip", "hip_r"), centre_dist("rsho", "acromial_r"),
+         centre_dist("RShoulder", "acromial_r"), ctx["movi_limb_var"][("rhip", "rkne")][0]))
+    w("")
+    rows = [("%s-%s" % p, "%.1f" % v[1], "%.1f" % v[0]) for p, v in list(ctx["movi_limb_var"].items()) +
+            list(ctx["det_limb_var"].items())]
+    w(md_table(["pair", "length at zero pose (mm)", "variation max-min (mm)"], rows))
+    w("")
+    w("## FK reference (`tests/data/rajagopal_neck_fk_reference.txt`)")
+    w("")
+    w("Lines: `coordinates` (the 40 independent URDF joints in document order), `markers` (the 87 MOVI names), then "
+      "8 x (`pose` 40 values, `exact` 87 x 3 world positions in m). Poses are uniform random within the limits (also "
+      "for locked coordinates; FK ignores locks), seed 42; poses 0-3 have both knees at 0. `exact` uses the exact "
+      "OpenSim semantics (splines with FMM end conditions), world = Rx(+90 deg) * OpenSim ground. URDF minus exact, "
+      "worst marker per pose: " + "; ".join("%d: knees %.1f/%.1f deg -> %.3g m" % (i, r, l, d)
+                                              for i, (r, l, d) in enumerate(ctx["ref_knees"])) + ".")
+    w("")
+    w("## Loading")
+    w("")
+    w("The URDF is well-formed XML (the script re-reads it and repeats the FK check from the printed numbers). It was "
+      "also parsed with urdfdom (`urdf::parseURDF`: %d links, %d joints, %d mimic) and kdl_parser (KDL tree of %d "
+      "segments; KDL's FK ground -> toes_r at q = 0 matched the script's) in a throwaway program outside the "
+      "repository." % (n_links, len(urdf.joints), n_mimic, n_links - 1))
+    w("")
+    return "\n".join(L) + "\n"
 
 
 if __name__ == "__main__":

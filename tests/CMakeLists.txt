@@ -7,6 +7,7 @@ set(MMC_CORE_TEST_SOURCES
   core/test_error.cpp
   kinematics/test_forward_kinematics.cpp
   io/test_urdf.cpp
+  kinematics/test_full_body_model.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp)

@@ -131,6 +131,34 @@ TEST(AxisFunction, NaturalCubicSplineMatchesHandValues) {
   EXPECT_THROW(AxisFunction<double>::naturalCubicSpline({0.0}, {1.0}), Error);
 }
 
+TEST(AxisFunction, SimmSplineReproducesCubicsAndParabolas) {
+  // OpenSim's SimmSpline end conditions match the third derivative of the cubic through the end knots, so it
+  // reproduces any cubic exactly (a natural spline does not: the cubic's second derivative is not 0 at the ends).
+  auto cubic = [](double x) { return x * x * x - 2.0 * x * x + 0.5 * x + 1.0; };
+  auto cubic_slope = [](double x) { return 3.0 * x * x - 4.0 * x + 0.5; };
+  const std::vector<double> xs = {-1.0, -0.3, 0.4, 0.5, 1.2, 2.0, 2.9};
+  std::vector<double> ys;
+  for (double x : xs) ys.push_back(cubic(x));
+  const auto simm = AxisFunction<double>::simmSpline(xs, ys);
+  const auto natural = AxisFunction<double>::naturalCubicSpline(xs, ys);
+  double worst_natural = 0;
+  for (double x = -1.0; x <= 2.9; x += 0.013) {
+    double d = 0;
+    EXPECT_NEAR(simm.evaluate(x, &d), cubic(x), 1e-12) << x;
+    EXPECT_NEAR(d, cubic_slope(x), 1e-11) << x;
+    worst_natural = std::max(worst_natural, std::abs(natural.evaluate(x) - cubic(x)));
+  }
+  EXPECT_GT(worst_natural, 1e-3);
+  // Linear extension with the end slope outside the knots.
+  double d = 0;
+  EXPECT_NEAR(simm.evaluate(3.4, &d), cubic(2.9) + 0.5 * cubic_slope(2.9), 1e-11);
+  EXPECT_NEAR(d, cubic_slope(2.9), 1e-11);
+  // Three knots: one parabola.
+  const auto parabola = AxisFunction<double>::simmSpline({0.0, 1.0, 3.0}, {0.0, 1.0, 9.0});
+  EXPECT_NEAR(parabola.evaluate(2.0), 4.0, 1e-14);
+  EXPECT_NEAR(parabola.evaluate(0.5), 0.25, 1e-14);
+}
+
 TEST(ForwardKinematics, TwoLinkArmKnownGeometryAndScaling) {
   Model<double> m;
   m.addCoordinate({"shoulder", 0.0, -3.0, 3.0, false, true});

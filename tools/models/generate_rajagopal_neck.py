@@ -614,7 +614,7 @@ def build_urdf(osim, dropped_bodies, knee_rot_fit="origin", knee_translations=KN
                     mimic = (cname, m, c) if exact_fn is None else (cname, m, c, exact_fn)
                     steps.append(dict(name=cname + suffix, type="revolute" if is_rot else "prismatic",
                                       axis=ax["axis"], mimic=mimic, limit=(min(a, b), max(a, b)),
-                                      rot=is_rot))
+                                      rot=is_rot, coupling=(cname, f)))
                     knee_info.setdefault(j["name"], {})[ax["name"]] = (cname + suffix, m, c)
                 else:
                     raise ValueError("unsupported transform axis function in " + j["name"])
@@ -648,6 +648,9 @@ def build_urdf(osim, dropped_bodies, knee_rot_fit="origin", knee_translations=KN
             link = child if last else s["name"] + "_link"
             urdf.add_link(link, inertial if last else None)
             urdf.joints.append(UrdfJoint(s["name"], s["type"], prev, link, origin, axis, s["limit"], s.get("mimic")))
+            # The exact OpenSim function of the coordinate behind a mimic joint (written to the sidecar's
+            # [couplings], which mmc applies; other URDF readers see the linear mimic).
+            urdf.joints[-1].coupling = s.get("coupling")
             prev = link
         link_of[child] = child
     return urdf, shifts, knee_info
@@ -1280,7 +1283,7 @@ def main():
                "source = %s" % toml_str(
                    "OpenSim Rajagopal2016 without muscles + 3-DOF neck, as used by Cotton et al. 2023 "
                    "(MultiCameraTracking NimbleModels/Rajagopal_Neck_mbl_movi_87_rev15.osim); knee splines "
-                   "approximated by linear mimic joints, patellae dropped"),
+                   "as linear mimic joints in the URDF and exact in [couplings], patellae dropped"),
                "",
                "[coordinates]",
                "locked = " + toml_list(locked),
@@ -1289,6 +1292,22 @@ def main():
     sidecar += ["%s = %s" % (c, fnum(v)) for c, v in defaults]
     sidecar += ["", "[scale_groups]"]
     sidecar += ["%s = %s" % (g, toml_list(bs)) for g, bs in groups]
+    # Exact couplings: the URDF's <mimic> joints at the knees are linear fits; these are OpenSim's own SimmSplines
+    # (y already multiplied by any MultiplierFunction scale), in the URDF joint's axis convention.
+    for j in urdf.joints:
+        coupling = getattr(j, "coupling", None)
+        if coupling is None:
+            continue
+        coordinate, fn = coupling
+        scale = 1.0
+        if isinstance(fn, MultiplierFunction):
+            fn, scale = fn.inner, fn.scale
+        assert isinstance(fn, CubicSpline) and fn.end == "fmm"
+        sidecar += ["", "[couplings.%s]" % j.name,
+                    'coordinate = "%s"' % coordinate,
+                    'function = "simm_spline"',
+                    "x = [%s]" % ", ".join(fnum(v) for v in fn.x),
+                    "y = [%s]" % ", ".join(fnum(scale * v) for v in fn.y)]
     write_text(os.path.join(MODEL_DIR_REL, MODEL_NAME + ".toml"), "\n".join(sidecar) + "\n")
     grouped = [b for _, bs in groups for b in bs]
     assert sorted(grouped) == sorted(real_bodies) and len(grouped) == len(set(grouped))

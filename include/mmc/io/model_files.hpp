@@ -35,10 +35,21 @@ struct MarkerSet {
   std::vector<MarkerSpec> markers;
 };
 
+/// A joint driven by a function of a coordinate that URDF cannot express (URDF's <mimic> is linear): the sidecar's
+///   [couplings.<joint>] coordinate = "knee_angle_r", function = "simm_spline" | "natural_spline" | "linear",
+///   x = [...], y = [...] (splines) or slope = ..., offset = ... (linear)
+/// replaces the motion of URDF joint <joint> (a mimic of `coordinate`) by that function (radians or metres).
+struct Coupling {
+  std::string joint;
+  std::string coordinate;
+  kinematics::AxisFunction<double> function;
+};
+
 /// The model sidecar (models/<model>/<model>.toml):
 ///   [model] name, urdf (relative to the sidecar), source
 ///   [coordinates] locked = [names]; [coordinates.default] name = value
 ///   [scale_groups] group = [bodies]
+///   [couplings.<joint>] (see Coupling)
 struct ModelConfig {
   std::string name;
   std::string urdf_path;  ///< resolved against the sidecar's folder
@@ -46,6 +57,7 @@ struct ModelConfig {
   std::vector<std::string> locked;
   std::map<std::string, double> defaults;
   std::vector<std::pair<std::string, std::vector<std::string>>> scale_groups;
+  std::vector<Coupling> couplings;
 };
 
 namespace detail {
@@ -192,10 +204,53 @@ inline ModelConfig readModelConfig(const std::string& path) {
       c.scale_groups.emplace_back(std::string(key.str()),
                                   detail::stringArray(&value, path, str("[scale_groups] ", key.str())));
   }
+  if (const toml::node* couplings_node = root.get("couplings")) {
+    const toml::table* couplings = couplings_node->as_table();
+    check(couplings != nullptr, path, "[couplings]: expected tables [couplings.<joint>]");
+    for (const auto& [key, value] : *couplings) {
+      const std::string element = str("[couplings.", key.str(), "]");
+      const toml::table* t = value.as_table();
+      check(t != nullptr, path, element, ": expected a table");
+      Coupling coupling;
+      coupling.joint = std::string(key.str());
+      coupling.coordinate = detail::requireString(*t, "coordinate", path, element);
+      const std::string function = detail::requireString(*t, "function", path, element);
+      auto numbers = [&](const char* name) {
+        const toml::array* a = (*t)[name].as_array();
+        check(a != nullptr, path, element, ": expected ", name, " = [numbers]");
+        std::vector<double> v;
+        for (std::size_t i = 0; i < a->size(); ++i)
+          v.push_back(detail::requireNumber((*a)[i], path, str(element, " ", name, "[", i, "]")));
+        return v;
+      };
+      try {
+        if (function == "simm_spline") {
+          coupling.function = kinematics::AxisFunction<double>::simmSpline(numbers("x"), numbers("y"));
+        } else if (function == "natural_spline") {
+          coupling.function = kinematics::AxisFunction<double>::naturalCubicSpline(numbers("x"), numbers("y"));
+        } else if (function == "linear") {
+          const toml::node* slope = t->get("slope");
+          const toml::node* offset = t->get("offset");
+          check(slope != nullptr, path, element, ": a linear coupling needs slope (and optionally offset)");
+          coupling.function = kinematics::AxisFunction<double>::linear(
+              detail::requireNumber(*slope, path, element + " slope"),
+              offset ? detail::requireNumber(*offset, path, element + " offset") : 0.0);
+        } else {
+          throw Error(path, str(element, ": function must be simm_spline, natural_spline or linear, got '", function,
+                                "'"));
+        }
+      } catch (const Error& e) {
+        if (e.where() == path) throw;
+        throw Error(path, str(element, ": ", e.what()));
+      }
+      c.couplings.push_back(std::move(coupling));
+    }
+  }
   return c;
 }
 
-/// Applies a sidecar to a model: locks coordinates, sets defaults, and replaces the scale groups.
+/// Applies a sidecar to a model: locks coordinates, sets defaults, replaces the scale groups, and replaces the
+/// motion of coupled joints.
 inline void applyModelConfig(kinematics::Model<double>& model, const ModelConfig& config, const std::string& path) {
   for (const std::string& name : config.locked) {
     const int c = model.findCoordinate(name);
@@ -221,6 +276,20 @@ inline void applyModelConfig(kinematics::Model<double>& model, const ModelConfig
       }
       model.setScaleGroup(group, indices);
     }
+  }
+  for (const Coupling& coupling : config.couplings) {
+    const std::string element = str("[couplings.", coupling.joint, "]");
+    const int body = model.findJoint(coupling.joint);
+    check(body >= 0, path, element, ": '", coupling.joint, "' is not a joint of the model");
+    const kinematics::Joint<double>& joint = model.joint(body);
+    check(joint.type == kinematics::JointType::Revolute || joint.type == kinematics::JointType::Prismatic, path,
+          element, ": joint '", coupling.joint, "' is ", kinematics::toString(joint.type),
+          ", expected a revolute or prismatic (mimic) joint");
+    const int coordinate = model.findCoordinate(coupling.coordinate);
+    check(coordinate >= 0, path, element, ": '", coupling.coordinate, "' is not a coordinate of the model");
+    check(coordinate == joint.coordinate, path, element, ": joint '", coupling.joint, "' is driven by '",
+          model.coordinate(joint.coordinate).name, "', not '", coupling.coordinate, "'");
+    model.setMotionFunction(body, coupling.function);
   }
 }
 

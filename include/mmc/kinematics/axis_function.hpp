@@ -12,20 +12,26 @@
 namespace mmc::kinematics {
 
 /// f(q) for one transform axis of a joint: the angle (rad) or displacement (m) along the axis as a function of a
-/// coordinate q. OpenSim's CustomJoint uses these: the knee's translations are splines of the knee angle
-/// (SimmSpline); a URDF <mimic> joint is a linear function of another joint's coordinate.
-/// Splines are natural cubic splines (zero second derivative at both ends) through the knots, extended linearly
-/// with the end slope outside [x.front(), x.back()].
+/// coordinate q. OpenSim's CustomJoint uses these: the knee's rotations and translations are SimmSplines of the knee
+/// angle; a URDF <mimic> joint is a linear function of another joint's coordinate.
+/// Splines are interpolating cubic splines through the knots, with one of two end conditions:
+///  - natural: zero second derivative at both ends;
+///  - OpenSim's SimmSpline (Forsythe, Malcolm & Moler, "Computer Methods for Mathematical Computations", 1977,
+///    routine SPLINE): the third derivative in the first (last) interval equals that of the cubic through the first
+///    (last) four knots; with three knots the spline is one parabola; with two, a line.
+/// Outside [x.front(), x.back()] both are extended linearly with the end slope, as OpenSim does.
 template <typename S>
 struct AxisFunction {
-  enum class Kind { Constant, Linear, NaturalCubicSpline };
+  enum class Kind { Constant, Linear, CubicSpline };
+  enum class SplineEnd { Natural, SimmSpline };
 
   Kind kind = Kind::Linear;
   S slope = S(1);      ///< Linear: f = slope q + offset.
   S offset = S(0);     ///< Linear offset; Constant: the value.
+  SplineEnd end = SplineEnd::Natural;
   std::vector<S> x;    ///< Spline knots (strictly increasing).
   std::vector<S> y;    ///< Spline values at the knots.
-  std::vector<S> ypp;  ///< Spline second derivatives at the knots (from the natural end conditions).
+  std::vector<S> ypp;  ///< Spline second derivatives at the knots.
 
   static AxisFunction identity() { return linear(S(1), S(0)); }
   static AxisFunction constant(const S& value) {
@@ -43,35 +49,68 @@ struct AxisFunction {
     return f;
   }
   /// A natural cubic spline through (x_i, y_i); at least two knots, x strictly increasing, all finite.
-  /// Second derivatives solve the tridiagonal system of the classic derivation (e.g. Numerical Recipes 3.3).
   static AxisFunction naturalCubicSpline(std::vector<S> knots_x, std::vector<S> knots_y) {
+    return cubicSpline(std::move(knots_x), std::move(knots_y), SplineEnd::Natural);
+  }
+  /// OpenSim's SimmSpline through (x_i, y_i) (see above).
+  static AxisFunction simmSpline(std::vector<S> knots_x, std::vector<S> knots_y) {
+    return cubicSpline(std::move(knots_x), std::move(knots_y), SplineEnd::SimmSpline);
+  }
+
+  /// The second derivatives M_i solve the C2 continuity equations
+  ///   h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (D_i - D_{i-1}),  D_i = (y_{i+1} - y_i) / h_i,
+  /// closed by the end condition, with the Thomas algorithm (no pivoting, as FMM's SPLINE).
+  static AxisFunction cubicSpline(std::vector<S> knots_x, std::vector<S> knots_y, SplineEnd end) {
     using std::isfinite;
-    check(knots_x.size() == knots_y.size(), "AxisFunction::naturalCubicSpline", "x has ", knots_x.size(),
-          " knots but y has ", knots_y.size());
-    check(knots_x.size() >= 2, "AxisFunction::naturalCubicSpline", "expected at least 2 knots, got ", knots_x.size());
+    const char* where = "AxisFunction::cubicSpline";
+    check(knots_x.size() == knots_y.size(), where, "x has ", knots_x.size(), " knots but y has ", knots_y.size());
+    check(knots_x.size() >= 2, where, "expected at least 2 knots, got ", knots_x.size());
     for (std::size_t i = 0; i < knots_x.size(); ++i) {
-      check(isfinite(toDouble(knots_x[i])) && isfinite(toDouble(knots_y[i])), "AxisFunction::naturalCubicSpline",
-            "knot ", i, " is not finite");
+      check(isfinite(toDouble(knots_x[i])) && isfinite(toDouble(knots_y[i])), where, "knot ", i, " is not finite");
       if (i > 0)
-        check(toDouble(knots_x[i]) > toDouble(knots_x[i - 1]), "AxisFunction::naturalCubicSpline",
-              "knots must be strictly increasing (knot ", i, ")");
+        check(toDouble(knots_x[i]) > toDouble(knots_x[i - 1]), where, "knots must be strictly increasing (knot ", i,
+              ")");
     }
     AxisFunction f;
-    f.kind = Kind::NaturalCubicSpline;
+    f.kind = Kind::CubicSpline;
+    f.end = end;
     f.x = std::move(knots_x);
     f.y = std::move(knots_y);
     const std::size_t n = f.x.size();
     f.ypp.assign(n, S(0));
-    std::vector<S> u(n, S(0));
-    for (std::size_t i = 1; i + 1 < n; ++i) {
-      const S sig = (f.x[i] - f.x[i - 1]) / (f.x[i + 1] - f.x[i - 1]);
-      const S p = sig * f.ypp[i - 1] + S(2);
-      f.ypp[i] = (sig - S(1)) / p;
-      const S d = (f.y[i + 1] - f.y[i]) / (f.x[i + 1] - f.x[i]) - (f.y[i] - f.y[i - 1]) / (f.x[i] - f.x[i - 1]);
-      u[i] = (S(6) * d / (f.x[i + 1] - f.x[i - 1]) - sig * u[i - 1]) / p;
+    if (n == 2) return f;
+    std::vector<S> h(n - 1), D(n - 1), sub(n, S(0)), diag(n, S(1)), sup(n, S(0)), rhs(n, S(0));
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      h[i] = f.x[i + 1] - f.x[i];
+      D[i] = (f.y[i + 1] - f.y[i]) / h[i];
     }
-    f.ypp[n - 1] = S(0);
-    for (std::size_t k = n - 1; k-- > 0;) f.ypp[k] = f.ypp[k] * f.ypp[k + 1] + u[k];
+    for (std::size_t i = 1; i + 1 < n; ++i) {
+      sub[i] = h[i - 1];
+      diag[i] = S(2) * (h[i - 1] + h[i]);
+      sup[i] = h[i];
+      rhs[i] = S(6) * (D[i] - D[i - 1]);
+    }
+    if (end == SplineEnd::SimmSpline) {
+      // (M_1 - M_0) / h_0 = 6 f[x_0..x_3] and (M_{n-1} - M_{n-2}) / h_{n-2} = 6 f[x_{n-4}..x_{n-1}], scaled by h.
+      S third_lo = S(0), third_hi = S(0);
+      if (n >= 4) {
+        third_lo = thirdDividedDifference(f.x, f.y, 0);
+        third_hi = thirdDividedDifference(f.x, f.y, n - 4);
+      }
+      diag[0] = -h[0];
+      sup[0] = h[0];
+      rhs[0] = S(6) * h[0] * h[0] * third_lo;
+      sub[n - 1] = h[n - 2];
+      diag[n - 1] = -h[n - 2];
+      rhs[n - 1] = S(-6) * h[n - 2] * h[n - 2] * third_hi;
+    }
+    for (std::size_t i = 1; i < n; ++i) {
+      const S w = sub[i] / diag[i - 1];
+      diag[i] -= w * sup[i - 1];
+      rhs[i] -= w * rhs[i - 1];
+    }
+    f.ypp[n - 1] = rhs[n - 1] / diag[n - 1];
+    for (std::size_t i = n - 1; i-- > 0;) f.ypp[i] = (rhs[i] - sup[i] * f.ypp[i + 1]) / diag[i];
     return f;
   }
 
@@ -87,7 +126,7 @@ struct AxisFunction {
       case Kind::Linear:
         if (derivative) *derivative = T(slope);
         return T(slope) * q + T(offset);
-      case Kind::NaturalCubicSpline:
+      case Kind::CubicSpline:
       default:
         return evaluateSpline(q, derivative);
     }
@@ -99,6 +138,7 @@ struct AxisFunction {
     f.kind = static_cast<typename AxisFunction<T>::Kind>(kind);
     f.slope = T(slope);
     f.offset = T(offset);
+    f.end = static_cast<typename AxisFunction<T>::SplineEnd>(end);
     for (const S& v : x) f.x.push_back(T(v));
     for (const S& v : y) f.y.push_back(T(v));
     for (const S& v : ypp) f.ypp.push_back(T(v));
@@ -106,6 +146,13 @@ struct AxisFunction {
   }
 
  private:
+  static S thirdDividedDifference(const std::vector<S>& x, const std::vector<S>& y, std::size_t i) {
+    S d1[3], d2[2];
+    for (int k = 0; k < 3; ++k) d1[k] = (y[i + k + 1] - y[i + k]) / (x[i + k + 1] - x[i + k]);
+    for (int k = 0; k < 2; ++k) d2[k] = (d1[k + 1] - d1[k]) / (x[i + k + 2] - x[i + k]);
+    return (d2[1] - d2[0]) / (x[i + 3] - x[i]);
+  }
+
   template <typename T>
   static double toDouble(const T& v) {
     if constexpr (std::is_arithmetic_v<T>) {

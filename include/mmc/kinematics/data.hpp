@@ -17,12 +17,20 @@ struct Data {
       : world_from_body(model.numBodies()),
         body_scale(model.numBodies(), Vec3<S>::Ones()),
         joint_geometric_offset(model.numBodies(), Vec3<S>::Zero()),
+        joint_angle(model.numBodies(), S(0)),
+        joint_sin(model.numBodies(), S(0)),
+        joint_cos(model.numBodies(), S(1)),
         dof_angular(model.numDofs(), Vec3<S>::Zero()),
         dof_linear(model.numDofs(), Vec3<S>::Zero()),
         marker_positions(3, model.numMarkers()),
         marker_jacobian(3, model.markerJacobianColumns()) {
     marker_positions.setZero();
     marker_jacobian.setZero();
+    for (int b = 0; b < model.numBodies(); ++b) {
+      const int k = static_cast<int>(model.supportCoordinates(b).size());
+      body_angular.emplace_back(Matrix3X::Zero(3, k));
+      body_linear.emplace_back(Matrix3X::Zero(3, k));
+    }
   }
 
   std::vector<Transform<S>> world_from_body;  ///< pose of each body frame in the world (Z-up)
@@ -30,11 +38,17 @@ struct Data {
   /// Per joint, the part of its origin's translation in the parent frame that scales with the parent body
   /// (placement translation plus geometric custom translations), before scaling: d(origin)/d(s_parent) = diag().
   std::vector<Vec3<S>> joint_geometric_offset;
+  /// Per joint, the value of a revolute or prismatic joint (rad or m) and its sine and cosine (computed in one
+  /// batch); 0 for other joints.
+  std::vector<S> joint_angle, joint_sin, joint_cos;
   /// Per dof, its spatial Jacobian column in the world frame: the angular velocity of the moved bodies per unit
   /// coordinate rate and the linear velocity of the (moving) point at the world origin. A point p on a moved body
   /// moves by dof_linear + dof_angular x p.
   std::vector<Vec3<S>> dof_angular;
   std::vector<Vec3<S>> dof_linear;
+  /// Per body, the spatial Jacobian columns of its support coordinates (Model::supportCoordinates), angular and
+  /// linear as above (filled by computeMarkerJacobians for the bodies that carry markers).
+  std::vector<Matrix3X> body_angular, body_linear;
   Matrix3X marker_positions;  ///< world positions of the model's markers (3 x markers)
   /// Compact marker Jacobians d(marker)/dq: marker m owns columns [markerJacobianOffset(m), + supportCoordinates
   /// (body).size()), one per coordinate on its body's support path (all other columns of its full Jacobian are 0).

@@ -2,6 +2,7 @@
 // coordinates, the body scales and the marker offsets. Free functions over (Model, Data), templated on the scalar.
 #pragma once
 
+#include <mmc/core/sincos.hpp>
 #include <mmc/kinematics/data.hpp>
 #include <mmc/kinematics/model.hpp>
 
@@ -12,24 +13,22 @@ namespace mmc::kinematics {
 namespace detail {
 
 /// M * Rot(unit axis k, angle) for an axis-aligned rotation: only two columns change.
-template <typename S>
-inline void multiplyByAxisRotation(const Mat3<S>& M, int k, const S& c, const S& s, Mat3<S>& out) {
-  const int i = (k + 1) % 3, j = (k + 2) % 3;
-  out.col(k) = M.col(k);
+template <int K, typename S>
+inline void multiplyByAxisRotationFixed(const Mat3<S>& M, const S& c, const S& s, Mat3<S>& out) {
+  constexpr int i = (K + 1) % 3, j = (K + 2) % 3;
+  out.col(K) = M.col(K);
   out.col(i) = c * M.col(i) + s * M.col(j);
   out.col(j) = c * M.col(j) - s * M.col(i);
 }
 
 template <typename S>
-inline Mat3<S> axisRotation(const Vec3<S>& axis, int axis_index, const S& angle) {
-  using std::cos;
-  using std::sin;
-  if (axis_index >= 0) {
-    Mat3<S> R;
-    multiplyByAxisRotation<S>(Mat3<S>::Identity(), axis_index, cos(angle), sin(angle), R);
-    return R;
-  }
-  return axisAngleRotation<S>(axis, angle);
+inline void multiplyByAxisRotation(const Mat3<S>& M, int k, const S& c, const S& s, Mat3<S>& out) {
+  if (k == 0)
+    multiplyByAxisRotationFixed<0>(M, c, s, out);
+  else if (k == 1)
+    multiplyByAxisRotationFixed<1>(M, c, s, out);
+  else
+    multiplyByAxisRotationFixed<2>(M, c, s, out);
 }
 
 template <typename S>
@@ -41,12 +40,13 @@ inline bool isGeometric(const CustomAxis<S>& a) {
 
 /// Poses of all bodies for coordinates q (model.numCoordinates() values) and per-group scale factors
 /// `group_scales` (3 x model.numScaleGroups(), column-major: sx, sy, sz of group 0, then group 1...; nullptr for
-/// all ones). Fills data.world_from_body, data.body_scale and data.joint_geometric_offset.
+/// all ones). Fills data.world_from_body, data.body_scale and data.joint_geometric_offset. One flat loop over the
+/// joints in topological order (world_from_child = world_from_parent * parent_from_child); revolute sines and
+/// cosines are computed first in one vectorised batch.
 template <typename S>
 void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S* group_scales = nullptr) {
-  using std::cos;
-  using std::sin;
   const int nb = model.numBodies();
+  const std::vector<FkStep<S>>& steps = model.fkSteps();
   for (int b = 0; b < nb; ++b) {
     const int g = model.scaleGroup(b);
     if (group_scales && g >= 0)
@@ -54,56 +54,62 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
     else
       data.body_scale[b].setOnes();
   }
+  // Joint values (angles of revolute joints, displacements of prismatic ones) first, so that the sines and cosines
+  // are computed in one vectorised batch.
+  for (int b = 0; b < nb; ++b) {
+    const FkStep<S>& f = steps[b];
+    if (f.kind == FkStep<S>::kFixed || f.kind == FkStep<S>::kGeneral)
+      data.joint_angle[b] = S(0);
+    else if (f.linear_motion)
+      data.joint_angle[b] = f.slope * q[f.coordinate] + f.offset;
+    else
+      data.joint_angle[b] = model.joint(b).motion_function.evaluate(q[f.coordinate]);
+  }
+  sinCosBatch(data.joint_angle.data(), data.joint_sin.data(), data.joint_cos.data(), nb);
   const Transform<S> world;
   for (int b = 0; b < nb; ++b) {
-    const Joint<S>& joint = model.joint(b);
-    const Transform<S>& world_from_parent = joint.parent >= 0 ? data.world_from_body[joint.parent] : world;
-    const bool scaled = joint.parent >= 0 && model.scaleGroup(joint.parent) >= 0;
+    const FkStep<S>& f = steps[b];
+    const Transform<S>& world_from_parent = f.parent >= 0 ? data.world_from_body[f.parent] : world;
     Transform<S>& out = data.world_from_body[b];
-    Vec3<S>& geometric = data.joint_geometric_offset[b];
-    geometric = joint.parent_from_joint.t;
+    data.joint_geometric_offset[b] = f.t;
     // Joint origin in the parent frame (scaled placement).
-    Vec3<S> origin = scaled ? Vec3<S>(geometric.cwiseProduct(data.body_scale[joint.parent])) : geometric;
-    switch (joint.type) {
-      case JointType::Fixed: {
-        out.R.noalias() = world_from_parent.R * joint.parent_from_joint.R;
+    Vec3<S> origin = f.parent_scaled ? Vec3<S>(f.t.cwiseProduct(data.body_scale[f.parent])) : f.t;
+    switch (f.kind) {
+      case FkStep<S>::kFixed:
+        out.R.noalias() = world_from_parent.R * f.R;
+        break;
+      case FkStep<S>::kRevoluteAligned:
+        detail::multiplyByAxisRotation<S>(world_from_parent.R, f.axis, data.joint_cos[b], data.joint_sin[b], out.R);
+        break;
+      case FkStep<S>::kRevoluteAlignedPlaced: {
+        Mat3<S> world_from_joint;
+        world_from_joint.noalias() = world_from_parent.R * f.R;
+        detail::multiplyByAxisRotation<S>(world_from_joint, f.axis, data.joint_cos[b], data.joint_sin[b], out.R);
         break;
       }
-      case JointType::Revolute: {
-        const S angle = joint.motion_function.evaluate(q[joint.coordinate]);
-        const S c = cos(angle), s = sin(angle);
-        if (joint.axis_index >= 0) {
-          if (joint.placement_rotation_identity) {
-            detail::multiplyByAxisRotation<S>(world_from_parent.R, joint.axis_index, c, s, out.R);
-          } else {
-            Mat3<S> world_from_joint;
-            world_from_joint.noalias() = world_from_parent.R * joint.parent_from_joint.R;
-            detail::multiplyByAxisRotation<S>(world_from_joint, joint.axis_index, c, s, out.R);
-          }
-        } else {
-          out.R.noalias() = world_from_parent.R * (joint.parent_from_joint.R * axisAngleRotation<S>(joint.axis, angle));
-        }
+      case FkStep<S>::kRevoluteGeneral: {
+        const Mat3<S> parent_from_child = f.R + data.joint_sin[b] * f.RK + (S(1) - data.joint_cos[b]) * f.RKK;
+        out.R.noalias() = world_from_parent.R * parent_from_child;
         break;
       }
-      case JointType::Prismatic: {
-        const S d = joint.motion_function.evaluate(q[joint.coordinate]);
-        out.R.noalias() = world_from_parent.R * joint.parent_from_joint.R;
-        origin.noalias() += joint.parent_from_joint.R * (joint.axis * d);
+      case FkStep<S>::kPrismatic:
+        out.R.noalias() = world_from_parent.R * f.R;
+        origin.noalias() += f.R * (f.axis_vector * data.joint_angle[b]);
         break;
-      }
-      case JointType::Floating:
-      case JointType::Custom: {
+      case FkStep<S>::kGeneral:
+      default: {
+        const Joint<S>& joint = model.joint(b);
         Vec3<S> free_part = Vec3<S>::Zero(), geometric_part = Vec3<S>::Zero();
         for (const auto& a : joint.translations) {
           const S d = a.function.evaluate(a.coordinate >= 0 ? q[a.coordinate] : S(0));
           (detail::isGeometric(a) ? geometric_part : free_part) += a.axis * d;
         }
-        const Vec3<S> geometric_in_parent = joint.parent_from_joint.R * geometric_part;
-        geometric += geometric_in_parent;
-        origin += scaled ? Vec3<S>(geometric_in_parent.cwiseProduct(data.body_scale[joint.parent]))
-                         : geometric_in_parent;
-        origin.noalias() += joint.parent_from_joint.R * free_part;
-        Mat3<S> R = world_from_parent.R * joint.parent_from_joint.R;
+        const Vec3<S> geometric_in_parent = f.R * geometric_part;
+        data.joint_geometric_offset[b] += geometric_in_parent;
+        origin += f.parent_scaled ? Vec3<S>(geometric_in_parent.cwiseProduct(data.body_scale[f.parent]))
+                                  : geometric_in_parent;
+        origin.noalias() += f.R * free_part;
+        Mat3<S> R = world_from_parent.R * f.R;
         for (const auto& a : joint.rotations) {
           if (a.coordinate < 0 && a.function.kind == AxisFunction<S>::Kind::Constant && a.function.offset == S(0))
             continue;
@@ -124,11 +130,15 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
 template <typename S>
 void computeMarkerPositions(const Model<S>& model, Data<S>& data, const S* offsets = nullptr) {
   const int nm = model.numMarkers();
+  const int* bodies = model.markerBodies().data();
+  const S* model_offsets = model.markerOffsets().data();
+  const S* use = offsets ? offsets : model_offsets;
   for (int m = 0; m < nm; ++m) {
-    const Marker<S>& marker = model.marker(m);
-    const Transform<S>& pose = data.world_from_body[marker.body];
-    const Vec3<S> offset = offsets ? Vec3<S>(offsets[3 * m], offsets[3 * m + 1], offsets[3 * m + 2]) : marker.offset;
-    data.marker_positions.col(m).noalias() = pose.R * offset.cwiseProduct(data.body_scale[marker.body]);
+    const int b = bodies[m];
+    const Transform<S>& pose = data.world_from_body[b];
+    const Vec3<S>& s = data.body_scale[b];
+    const Vec3<S> scaled(use[3 * m] * s.x(), use[3 * m + 1] * s.y(), use[3 * m + 2] * s.z());
+    data.marker_positions.col(m).noalias() = pose.R * scaled;
     data.marker_positions.col(m) += pose.t;
   }
 }
@@ -211,16 +221,33 @@ void computeDofColumns(const Model<S>& model, Data<S>& data, const S* q) {
 template <typename S>
 void computeMarkerJacobians(const Model<S>& model, Data<S>& data, const S* q) {
   computeDofColumns(model, data, q);
+  // Per body with markers, its support columns (angular W and linear V, one per coordinate on its path); then
+  // each marker's block is V - [p]x W, one small dense product.
+  for (int b : model.bodiesWithMarkers()) {
+    auto& W = data.body_angular[b];
+    auto& V = data.body_linear[b];
+    for (const SupportEntry& e : model.supportDofs(b)) {
+      if (e.first) {
+        W.col(e.column) = data.dof_angular[e.dof];
+        V.col(e.column) = data.dof_linear[e.dof];
+      } else {
+        W.col(e.column) += data.dof_angular[e.dof];
+        V.col(e.column) += data.dof_linear[e.dof];
+      }
+    }
+  }
   const int nm = model.numMarkers();
   for (int m = 0; m < nm; ++m) {
-    const Vec3<S> p = data.marker_positions.col(m);
-    const int offset = model.markerJacobianOffset(m);
-    for (const SupportEntry& e : model.supportDofs(model.marker(m).body)) {
-      const Vec3<S> column = data.dof_linear[e.dof] + data.dof_angular[e.dof].cross(p);
-      if (e.first)
-        data.marker_jacobian.col(offset + e.column) = column;
-      else
-        data.marker_jacobian.col(offset + e.column) += column;
+    const int b = model.markerBodies()[m];
+    const S px = data.marker_positions(0, m), py = data.marker_positions(1, m), pz = data.marker_positions(2, m);
+    const int k = static_cast<int>(data.body_angular[b].cols());
+    const S* W = data.body_angular[b].data();
+    const S* V = data.body_linear[b].data();
+    S* J = data.marker_jacobian.data() + 3 * model.markerJacobianOffset(m);
+    for (int c = 0; c < 3 * k; c += 3) {  // J = V + W x p, column by column
+      J[c] = V[c] + W[c + 1] * pz - W[c + 2] * py;
+      J[c + 1] = V[c + 1] + W[c + 2] * px - W[c] * pz;
+      J[c + 2] = V[c + 2] + W[c] * py - W[c + 1] * px;
     }
   }
 }

@@ -70,6 +70,10 @@ struct Joint {
   // Derived, for fast paths.
   int axis_index = -1;                     ///< 0, 1, 2 when `axis` is +X, +Y, +Z; -1 otherwise
   bool placement_rotation_identity = false;
+  /// Revolute about a general axis: parent_from_joint.R * Rot(axis, angle) = R + sin(angle) RK + (1 - cos) RKK
+  /// (Rodrigues' formula with K = [axis]x), precomputed so that a joint costs two scaled matrix sums.
+  Mat3<S> placement_times_K = Mat3<S>::Zero();
+  Mat3<S> placement_times_KK = Mat3<S>::Zero();
 
   static Joint fixed(const Transform<S>& parent_from_joint) {
     Joint j;
@@ -132,6 +136,8 @@ struct Joint {
     }
     j.axis_index = axis_index;
     j.placement_rotation_identity = placement_rotation_identity;
+    j.placement_times_K = placement_times_K.template cast<T>();
+    j.placement_times_KK = placement_times_KK.template cast<T>();
     return j;
   }
 };
@@ -186,6 +192,49 @@ struct SupportEntry {
   bool first = false;  ///< the first dof writing this column (assigns rather than accumulates)
 };
 
+/// The hot data of one joint for forward kinematics, flattened from Joint at model build (see Model::fkSteps()).
+template <typename S>
+struct FkStep {
+  enum Kind : int {
+    kFixed,
+    kRevoluteAligned,        ///< axis +X/+Y/+Z, placement without rotation: two columns of the parent's rotation
+    kRevoluteAlignedPlaced,  ///< axis +X/+Y/+Z with a placement rotation
+    kRevoluteGeneral,        ///< any axis: Rodrigues with the precomputed placement_times_K / KK
+    kPrismatic,
+    kGeneral,                ///< custom and floating joints
+  };
+  int kind = kFixed;
+  int axis = -1;
+  int parent = -1;
+  int coordinate = -1;
+  bool parent_scaled = false;
+  bool linear_motion = true;      ///< the joint value is slope q[coordinate] + offset (else Joint::motion_function)
+  S slope = S(1), offset = S(0);
+  Mat3<S> R = Mat3<S>::Identity();
+  Vec3<S> t = Vec3<S>::Zero();
+  Vec3<S> axis_vector = Vec3<S>::UnitZ();
+  Mat3<S> RK = Mat3<S>::Zero(), RKK = Mat3<S>::Zero();
+
+  template <typename T>
+  FkStep<T> cast() const {
+    FkStep<T> f;
+    f.kind = kind;
+    f.axis = axis;
+    f.parent = parent;
+    f.coordinate = coordinate;
+    f.parent_scaled = parent_scaled;
+    f.linear_motion = linear_motion;
+    f.slope = T(slope);
+    f.offset = T(offset);
+    f.R = R.template cast<T>();
+    f.t = t.template cast<T>();
+    f.axis_vector = axis_vector.template cast<T>();
+    f.RK = RK.template cast<T>();
+    f.RKK = RKK.template cast<T>();
+    return f;
+  }
+};
+
 /// The body tree. Bodies are in topological order: body i is attached by joint i to joints[i].parent < i (or the
 /// world). Build it with addCoordinate / addBody / addMarker / setScaleGroup, then treat it as immutable; evaluate it
 /// with a Data and the free functions of forward_kinematics.hpp.
@@ -219,6 +268,13 @@ class Model {
   /// Offset of a marker's block in Data::marker_jacobian (3 x supportCoordinates(body).size() columns).
   int markerJacobianOffset(int marker) const { return marker_jacobian_offset_.at(marker); }
   int markerJacobianColumns() const { return marker_jacobian_columns_; }
+  /// Per marker its body, and all marker offsets as one 3 x markers matrix (for the marker loops).
+  const std::vector<int>& markerBodies() const { return marker_bodies_; }
+  const Eigen::Matrix<S, 3, Eigen::Dynamic>& markerOffsets() const { return marker_offsets_; }
+  /// The bodies that carry at least one marker, ascending.
+  const std::vector<int>& bodiesWithMarkers() const { return bodies_with_markers_; }
+  /// Flattened per-joint data that forwardKinematics loops over (rebuilt when bodies or scale groups change).
+  const std::vector<FkStep<S>>& fkSteps() const { return fk_steps_; }
 
   /// Index of a body / coordinate / marker / scale group by name, or -1.
   int findBody(const std::string& name) const { return find(body_names_, name); }
@@ -233,6 +289,12 @@ class Model {
     return -1;
   }
   int findScaleGroup(const std::string& name) const { return find(scale_group_names_, name); }
+  /// The body whose joint is named `name`, or -1.
+  int findJoint(const std::string& name) const {
+    for (int i = 0; i < numBodies(); ++i)
+      if (joints_[i].name == name) return i;
+    return -1;
+  }
 
   /// Default coordinate values (the model's neutral pose).
   VecX<S> defaultCoordinates() const {
@@ -294,10 +356,18 @@ class Model {
       }
     }
     joint.placement_rotation_identity = joint.parent_from_joint.R == Mat3<S>::Identity();
+    if (joint.type == JointType::Revolute) {
+      Mat3<S> K;
+      K << S(0), -joint.axis.z(), joint.axis.y(), joint.axis.z(), S(0), -joint.axis.x(), -joint.axis.y(),
+          joint.axis.x(), S(0);
+      joint.placement_times_K = joint.parent_from_joint.R * K;
+      joint.placement_times_KK = joint.placement_times_K * K;
+    }
     body_names_.push_back(name);
     joints_.push_back(joint);
     body_scale_group_.push_back(-1);
     rebuildDerived();
+    rebuildFkSteps();
     return numBodies() - 1;
   }
 
@@ -327,12 +397,31 @@ class Model {
             " does not exist");
       body_scale_group_[b] = g;
     }
+    rebuildFkSteps();
     return g;
   }
+  /// Replaces the function that drives a revolute or prismatic joint (e.g. a URDF mimic joint's linear coupling by
+  /// OpenSim's spline), optionally with another driving coordinate.
+  void setMotionFunction(int body, const AxisFunction<S>& function, int coordinate = -1) {
+    const std::string where = "Model::setMotionFunction";
+    check(body >= 0 && body < numBodies(), where, "body index ", body, " does not exist");
+    Joint<S>& j = joints_[body];
+    check(j.type == JointType::Revolute || j.type == JointType::Prismatic, where, "joint '", j.name,
+          "' is ", toString(j.type), ", expected revolute or prismatic");
+    if (coordinate >= 0) {
+      check(coordinate < numCoordinates(), where, "coordinate index ", coordinate, " does not exist");
+      check(numDofs() == 0 || coordinate == j.coordinate, where, "joint '", j.name,
+            "': changing the driving coordinate after bodies were added is not supported");
+    }
+    j.motion_function = function;
+    rebuildFkSteps();
+  }
+
   /// Removes all scale groups (no body is scaled).
   void clearScaleGroups() {
     scale_group_names_.clear();
     for (int& g : body_scale_group_) g = -1;
+    rebuildFkSteps();
   }
   /// One scale group per body, named after it (the default for models without a scale-group file).
   void setOneScaleGroupPerBody(const std::vector<int>& bodies) {
@@ -356,6 +445,10 @@ class Model {
     m.support_dofs_ = support_dofs_;
     m.marker_jacobian_offset_ = marker_jacobian_offset_;
     m.marker_jacobian_columns_ = marker_jacobian_columns_;
+    m.marker_bodies_ = marker_bodies_;
+    m.marker_offsets_ = marker_offsets_.template cast<T>();
+    m.bodies_with_markers_ = bodies_with_markers_;
+    for (const auto& f : fk_steps_) m.fk_steps_.push_back(f.template cast<T>());
     return m;
   }
 
@@ -408,13 +501,55 @@ class Model {
     support_dofs_.push_back(std::move(entries));
   }
 
+  void rebuildFkSteps() {
+    fk_steps_.clear();
+    for (int b = 0; b < numBodies(); ++b) {
+      const Joint<S>& j = joints_[b];
+      FkStep<S> f;
+      f.parent = j.parent;
+      f.parent_scaled = j.parent >= 0 && body_scale_group_[j.parent] >= 0;
+      f.coordinate = j.coordinate;
+      f.R = j.parent_from_joint.R;
+      f.t = j.parent_from_joint.t;
+      f.axis = j.axis_index;
+      f.axis_vector = j.axis;
+      f.RK = j.placement_times_K;
+      f.RKK = j.placement_times_KK;
+      f.linear_motion = j.motion_function.kind == AxisFunction<S>::Kind::Linear;
+      f.slope = j.motion_function.slope;
+      f.offset = j.motion_function.offset;
+      if (j.type == JointType::Fixed) {
+        f.kind = FkStep<S>::kFixed;
+      } else if (j.type == JointType::Revolute) {
+        f.kind = j.axis_index < 0 ? FkStep<S>::kRevoluteGeneral
+                 : j.placement_rotation_identity ? FkStep<S>::kRevoluteAligned
+                                                 : FkStep<S>::kRevoluteAlignedPlaced;
+      } else if (j.type == JointType::Prismatic) {
+        f.kind = FkStep<S>::kPrismatic;
+      } else {
+        f.kind = FkStep<S>::kGeneral;
+      }
+      fk_steps_.push_back(f);
+    }
+  }
+
   void rebuildMarkerLayout() {
     marker_jacobian_offset_.clear();
     marker_jacobian_columns_ = 0;
-    for (const auto& m : markers_) {
+    marker_bodies_.clear();
+    marker_offsets_.resize(3, numMarkers());
+    bodies_with_markers_.clear();
+    std::vector<bool> has(numBodies(), false);
+    for (int i = 0; i < numMarkers(); ++i) {
+      const auto& m = markers_[i];
       marker_jacobian_offset_.push_back(marker_jacobian_columns_);
       marker_jacobian_columns_ += static_cast<int>(support_coordinates_[m.body].size());
+      marker_bodies_.push_back(m.body);
+      marker_offsets_.col(i) = m.offset;
+      has[m.body] = true;
     }
+    for (int b = 0; b < numBodies(); ++b)
+      if (has[b]) bodies_with_markers_.push_back(b);
   }
 
   std::vector<std::string> body_names_;
@@ -430,6 +565,10 @@ class Model {
   std::vector<std::vector<SupportEntry>> support_dofs_;
   std::vector<int> marker_jacobian_offset_;
   int marker_jacobian_columns_ = 0;
+  std::vector<FkStep<S>> fk_steps_;
+  std::vector<int> marker_bodies_;
+  Eigen::Matrix<S, 3, Eigen::Dynamic> marker_offsets_;
+  std::vector<int> bodies_with_markers_;
 };
 
 }  // namespace mmc::kinematics

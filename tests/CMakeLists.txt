@@ -5,6 +5,7 @@ include(GoogleTest)
 
 set(MMC_CORE_TEST_SOURCES
   core/test_error.cpp
+  core/test_sincos.cpp
   kinematics/test_forward_kinematics.cpp
   io/test_urdf.cpp
   kinematics/test_full_body_model.cpp

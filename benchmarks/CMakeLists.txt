@@ -1,1 +1,57 @@
+# The Google Benchmark binaries. DART and KDL are benchmark-only dependencies, used when installed, to compare
+# against; each benchmark checks that the libraries compute the same thing before it times anything.
+find_package(benchmark REQUIRED)
 
+# --- comparison libraries (optional) ----------------------------------------------------------------------------
+find_package(DART 6.12 COMPONENTS utils-urdf CONFIG QUIET)
+if(DART_FOUND)
+  message(STATUS "mmc benchmarks: comparing with DART ${DART_VERSION}")
+else()
+  message(STATUS "mmc benchmarks: DART 6.12 (utils-urdf) not found, skipping the DART comparison")
+endif()
+
+# kdl_parser's installed (catkin) config pulls in ROS's urdf and pluginlib and fails hard outside a ROS
+# environment, even with QUIET, so the library and header are looked up directly.
+find_package(orocos_kdl CONFIG QUIET)
+find_library(MMC_KDL_PARSER_LIBRARY kdl_parser)
+find_path(MMC_KDL_PARSER_INCLUDE_DIR kdl_parser/kdl_parser.hpp)
+find_path(MMC_TINYXML_INCLUDE_DIR tinyxml.h)  # kdl_parser.hpp includes it
+if(orocos_kdl_FOUND AND MMC_KDL_PARSER_LIBRARY AND MMC_KDL_PARSER_INCLUDE_DIR AND MMC_TINYXML_INCLUDE_DIR)
+  set(MMC_BENCH_KDL ON)
+  message(STATUS "mmc benchmarks: comparing with Orocos KDL ${orocos_kdl_VERSION}")
+else()
+  set(MMC_BENCH_KDL OFF)
+  message(STATUS "mmc benchmarks: orocos_kdl or kdl_parser not found, skipping the KDL comparison")
+endif()
+
+# --- mmc_bench_kinematics: marker FK and Jacobians, mmc vs DART vs KDL ------------------------------------------
+if(TARGET mmc::urdf AND TARGET mmc::toml)
+  add_executable(mmc_bench_kinematics bench_kinematics.cpp)
+  target_link_libraries(mmc_bench_kinematics PRIVATE mmc::mmc mmc::urdf mmc::toml benchmark::benchmark)
+  target_compile_definitions(mmc_bench_kinematics PRIVATE MMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(DART_FOUND)
+    # Eigen objects cross into Debian's libdart, built for baseline x86-64 (16-byte alignment, plain malloc). No
+    # -march=native is added here; the definitions below (Eigen's defaults on baseline x86-64) keep the layouts and
+    # the allocator compatible even when the user's flags enable AVX or AVX-512, which otherwise crash (an
+    # Eigen::VectorXd that libdart allocated freed by Eigen's hand-made aligned free).
+    target_link_libraries(mmc_bench_kinematics PRIVATE ${DART_LIBRARIES})
+    target_compile_definitions(mmc_bench_kinematics PRIVATE MMC_BENCH_HAVE_DART
+      EIGEN_MAX_ALIGN_BYTES=16 EIGEN_MAX_STATIC_ALIGN_BYTES=16 EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
+  if(MMC_BENCH_KDL)
+    target_include_directories(mmc_bench_kinematics SYSTEM PRIVATE
+      ${orocos_kdl_INCLUDE_DIRS} ${MMC_KDL_PARSER_INCLUDE_DIR} ${MMC_TINYXML_INCLUDE_DIR})
+    target_link_libraries(mmc_bench_kinematics PRIVATE ${MMC_KDL_PARSER_LIBRARY} ${orocos_kdl_LIBRARIES})
+    target_compile_definitions(mmc_bench_kinematics PRIVATE MMC_BENCH_HAVE_KDL)
+  endif()
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(mmc_bench_kinematics PRIVATE -Wall -Wextra -Wpedantic)
+  endif()
+  if(MMC_BUILD_TESTS)
+    # The agreement check alone (no timing), so that a library update that changes results is caught by ctest.
+    add_test(NAME bench_kinematics_check COMMAND mmc_bench_kinematics --check-only)
+    set_tests_properties(bench_kinematics_check PROPERTIES TIMEOUT 60)
+  endif()
+else()
+  message(STATUS "mmc benchmarks: mmc::urdf or mmc::toml missing (urdfdom, toml++), skipping mmc_bench_kinematics")
+endif()

@@ -22,8 +22,15 @@ inline void sinCosBatch(const S* x, S* sin_x, S* cos_x, int n) {
   }
 }
 
+// Kept out of line: inlined into a large caller, GCC 12 no longer vectorises the loop.
+#if defined(__GNUC__)
+#define MMC_NOINLINE __attribute__((noinline))
+#else
+#define MMC_NOINLINE
+#endif
+
 template <>
-inline void sinCosBatch<double>(const double* __restrict x, double* __restrict sin_x, double* __restrict cos_x,
+MMC_NOINLINE inline void sinCosBatch<double>(const double* __restrict x, double* __restrict sin_x, double* __restrict cos_x,
                                 int n) {
   constexpr double kTwoOverPi = 0.63661977236758134308;
   constexpr double kRoundMagic = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds to an integer in the mantissa

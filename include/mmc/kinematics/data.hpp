@@ -17,9 +17,10 @@ struct Data {
       : world_from_body(model.numBodies()),
         body_scale(model.numBodies(), Vec3<S>::Ones()),
         joint_geometric_offset(model.numBodies(), Vec3<S>::Zero()),
-        joint_angle(model.numBodies(), S(0)),
-        joint_sin(model.numBodies(), S(0)),
-        joint_cos(model.numBodies(), S(1)),
+        joint_value(model.numBodies(), S(0)),
+        revolute_angle(model.numRevoluteJoints(), S(0)),
+        joint_sin(model.numRevoluteJoints(), S(0)),
+        joint_cos(model.numRevoluteJoints(), S(1)),
         dof_angular(model.numDofs(), Vec3<S>::Zero()),
         dof_linear(model.numDofs(), Vec3<S>::Zero()),
         marker_positions(3, model.numMarkers()),
@@ -38,9 +39,10 @@ struct Data {
   /// Per joint, the part of its origin's translation in the parent frame that scales with the parent body
   /// (placement translation plus geometric custom translations), before scaling: d(origin)/d(s_parent) = diag().
   std::vector<Vec3<S>> joint_geometric_offset;
-  /// Per joint, the value of a revolute or prismatic joint (rad or m) and its sine and cosine (computed in one
-  /// batch); 0 for other joints.
-  std::vector<S> joint_angle, joint_sin, joint_cos;
+  /// Per joint, the value of a revolute or prismatic joint (rad or m); 0 for other joints.
+  std::vector<S> joint_value;
+  /// Per revolute joint (FkStep::trig_index), its angle and their sines and cosines, computed in one batch.
+  std::vector<S> revolute_angle, joint_sin, joint_cos;
   /// Per dof, its spatial Jacobian column in the world frame: the angular velocity of the moved bodies per unit
   /// coordinate rate and the linear velocity of the (moving) point at the world origin. A point p on a moved body
   /// moves by dof_linear + dof_angular x p.

@@ -58,46 +58,60 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
   // are computed in one vectorised batch.
   for (int b = 0; b < nb; ++b) {
     const FkStep<S>& f = steps[b];
-    if (f.kind == FkStep<S>::kFixed || f.kind == FkStep<S>::kGeneral)
-      data.joint_angle[b] = S(0);
-    else if (f.linear_motion)
-      data.joint_angle[b] = f.slope * q[f.coordinate] + f.offset;
-    else
-      data.joint_angle[b] = model.joint(b).motion_function.evaluate(q[f.coordinate]);
+    if (f.kind == FkStep<S>::kFixed || f.kind == FkStep<S>::kGeneral) continue;
+    const S value = f.linear_motion ? S(f.slope * q[f.coordinate] + f.offset)
+                                    : model.joint(b).motion_function.evaluate(q[f.coordinate]);
+    data.joint_value[b] = value;
+    if (f.trig_index >= 0) data.revolute_angle[f.trig_index] = value;
   }
-  sinCosBatch(data.joint_angle.data(), data.joint_sin.data(), data.joint_cos.data(), nb);
+  sinCosBatch(data.revolute_angle.data(), data.joint_sin.data(), data.joint_cos.data(), model.numRevoluteJoints());
   const Transform<S> world;
   for (int b = 0; b < nb; ++b) {
     const FkStep<S>& f = steps[b];
     const Transform<S>& world_from_parent = f.parent >= 0 ? data.world_from_body[f.parent] : world;
     Transform<S>& out = data.world_from_body[b];
     data.joint_geometric_offset[b] = f.t;
-    // Joint origin in the parent frame (scaled placement).
-    Vec3<S> origin = f.parent_scaled ? Vec3<S>(f.t.cwiseProduct(data.body_scale[f.parent])) : f.t;
+    const int trig = f.trig_index;
     switch (f.kind) {
       case FkStep<S>::kFixed:
-        out.R.noalias() = world_from_parent.R * f.R;
+        if (f.rotation_identity)
+          out.R = world_from_parent.R;
+        else
+          out.R.noalias() = world_from_parent.R * f.R;
         break;
       case FkStep<S>::kRevoluteAligned:
-        detail::multiplyByAxisRotation<S>(world_from_parent.R, f.axis, data.joint_cos[b], data.joint_sin[b], out.R);
+        detail::multiplyByAxisRotation<S>(world_from_parent.R, f.axis, data.joint_cos[trig], data.joint_sin[trig],
+                                          out.R);
         break;
       case FkStep<S>::kRevoluteAlignedPlaced: {
         Mat3<S> world_from_joint;
         world_from_joint.noalias() = world_from_parent.R * f.R;
-        detail::multiplyByAxisRotation<S>(world_from_joint, f.axis, data.joint_cos[b], data.joint_sin[b], out.R);
+        detail::multiplyByAxisRotation<S>(world_from_joint, f.axis, data.joint_cos[trig], data.joint_sin[trig], out.R);
         break;
       }
       case FkStep<S>::kRevoluteGeneral: {
-        const Mat3<S> parent_from_child = f.R + data.joint_sin[b] * f.RK + (S(1) - data.joint_cos[b]) * f.RKK;
+        const Mat3<S> parent_from_child = f.R + data.joint_sin[trig] * f.RK + (S(1) - data.joint_cos[trig]) * f.RKK;
         out.R.noalias() = world_from_parent.R * parent_from_child;
         break;
       }
-      case FkStep<S>::kPrismatic:
-        out.R.noalias() = world_from_parent.R * f.R;
-        origin.noalias() += f.R * (f.axis_vector * data.joint_angle[b]);
+      default:
         break;
-      case FkStep<S>::kGeneral:
-      default: {
+    }
+    if (f.zero_translation) {  // revolute or fixed joint at the parent's origin
+      out.t = world_from_parent.t;
+      continue;
+    }
+    // Joint origin in the parent frame (scaled placement).
+    Vec3<S> origin = f.parent_scaled ? Vec3<S>(f.t.cwiseProduct(data.body_scale[f.parent])) : f.t;
+    switch (f.kind) {
+      case FkStep<S>::kPrismatic:
+        if (f.rotation_identity)
+          out.R = world_from_parent.R;
+        else
+          out.R.noalias() = world_from_parent.R * f.R;
+        origin.noalias() += f.R * (f.axis_vector * data.joint_value[b]);
+        break;
+      case FkStep<S>::kGeneral: {
         const Joint<S>& joint = model.joint(b);
         Vec3<S> free_part = Vec3<S>::Zero(), geometric_part = Vec3<S>::Zero();
         for (const auto& a : joint.translations) {
@@ -119,6 +133,8 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         out.R = R;
         break;
       }
+      default:
+        break;
     }
     out.t.noalias() = world_from_parent.R * origin;
     out.t += world_from_parent.t;

@@ -209,6 +209,9 @@ struct FkStep {
   int coordinate = -1;
   bool parent_scaled = false;
   bool linear_motion = true;      ///< the joint value is slope q[coordinate] + offset (else Joint::motion_function)
+  bool zero_translation = false;  ///< fixed or revolute with a placement without translation: child origin = parent's
+  bool rotation_identity = false; ///< fixed or prismatic with a placement without rotation
+  int trig_index = -1;            ///< revolute: index into Data::joint_sin / joint_cos
   S slope = S(1), offset = S(0);
   Mat3<S> R = Mat3<S>::Identity();
   Vec3<S> t = Vec3<S>::Zero();
@@ -224,6 +227,9 @@ struct FkStep {
     f.coordinate = coordinate;
     f.parent_scaled = parent_scaled;
     f.linear_motion = linear_motion;
+    f.zero_translation = zero_translation;
+    f.rotation_identity = rotation_identity;
+    f.trig_index = trig_index;
     f.slope = T(slope);
     f.offset = T(offset);
     f.R = R.template cast<T>();
@@ -275,6 +281,8 @@ class Model {
   const std::vector<int>& bodiesWithMarkers() const { return bodies_with_markers_; }
   /// Flattened per-joint data that forwardKinematics loops over (rebuilt when bodies or scale groups change).
   const std::vector<FkStep<S>>& fkSteps() const { return fk_steps_; }
+  /// Number of revolute joints (the size of the batched sines and cosines).
+  int numRevoluteJoints() const { return num_revolute_; }
 
   /// Index of a body / coordinate / marker / scale group by name, or -1.
   int findBody(const std::string& name) const { return find(body_names_, name); }
@@ -449,6 +457,7 @@ class Model {
     m.marker_offsets_ = marker_offsets_.template cast<T>();
     m.bodies_with_markers_ = bodies_with_markers_;
     for (const auto& f : fk_steps_) m.fk_steps_.push_back(f.template cast<T>());
+    m.num_revolute_ = num_revolute_;
     return m;
   }
 
@@ -503,6 +512,7 @@ class Model {
 
   void rebuildFkSteps() {
     fk_steps_.clear();
+    num_revolute_ = 0;
     for (int b = 0; b < numBodies(); ++b) {
       const Joint<S>& j = joints_[b];
       FkStep<S> f;
@@ -529,6 +539,11 @@ class Model {
       } else {
         f.kind = FkStep<S>::kGeneral;
       }
+      const bool revolute_or_fixed = f.kind != FkStep<S>::kPrismatic && f.kind != FkStep<S>::kGeneral;
+      f.zero_translation = revolute_or_fixed && j.parent_from_joint.t == Vec3<S>::Zero();
+      f.rotation_identity = (f.kind == FkStep<S>::kFixed || f.kind == FkStep<S>::kPrismatic) &&
+                            j.parent_from_joint.R == Mat3<S>::Identity();
+      if (j.type == JointType::Revolute) f.trig_index = num_revolute_++;
       fk_steps_.push_back(f);
     }
   }
@@ -566,6 +581,7 @@ class Model {
   std::vector<int> marker_jacobian_offset_;
   int marker_jacobian_columns_ = 0;
   std::vector<FkStep<S>> fk_steps_;
+  int num_revolute_ = 0;
   std::vector<int> marker_bodies_;
   Eigen::Matrix<S, 3, Eigen::Dynamic> marker_offsets_;
   std::vector<int> bodies_with_markers_;

@@ -1596,9 +1596,11 @@ def make_readme(ctx):
       "(MOVI + Halpe) agree between the URDF and the exact OpenSim FK to %.2g m (%.2g m after re-reading the written "
       "URDF text); at 100 random poses with random knee flexion the worst marker differs by %.1f mm (median of the "
       "per-pose worst %.1f mm). Conclusion: the URDF knee is exact standing and good to a few mm at the ankle in "
-      "gait, but the foot's orientation (tibial rotation) is off by up to %.1f deg over 0-70 deg; where that matters, "
-      "use the exact walker_knee (mmc's planned .osim import with spline-coupled custom joints) rather than the "
-      "linear mimics."
+      "gait, but the foot's orientation (tibial rotation) is off by up to %.1f deg over 0-70 deg. That is what DART, "
+      "KDL, Pinocchio or any other URDF reader sees. **mmc itself does not use the linear fits**: the sidecar's "
+      "`[couplings]` carry OpenSim's own SimmSplines for the eight mimic joints and `mmc::io::loadModel` applies them, "
+      "so mmc reproduces the exact walker_knee; its test reproduces all 8 reference poses (knees bent included) to "
+      "1e-12 m. Only `mmc::io::loadUrdf` alone (no sidecar) gives the linear approximation."
       % (len(ctx["movi_markers"]) + len(ctx["halpe_markers"]), ctx["worst_zero"], ctx["worst_zero_printed"],
          max(d for _, d in ctx["flexed"]) * 1000, sorted(d for _, d in ctx["flexed"])[len(ctx["flexed"]) // 2] * 1000,
          rot3_err_70))
@@ -1641,8 +1643,10 @@ def make_readme(ctx):
       "pin joints) the product R_PF R_MB is written as exact identity; elsewhere the matrix product is converted to "
       "rpy and checked to round-trip to 1e-14.")
     w("- Limits of the mimic joints are the image of the knee range (URDF requires a limit on a revolute joint).")
-    w("- KDL's URDF parser ignores `<mimic>` (treats them as independent joints); urdfdom reads them. mmc's "
-      "URDF reader must apply them.")
+    w("- KDL's URDF parser ignores `<mimic>` (treats them as independent joints) and DART 6.12's loader only adds a "
+      "mimic actuator that its constraint solver enforces in simulation (setPositions leaves them alone); urdfdom "
+      "reads them. mmc's "
+      "URDF reader applies them.")
     w("- The seed's fitter scales each hand uniformly (nimble `setScaleGroupUniformScaling(hand)`); the sidecar has "
       "no key for that, so `hand_X` is an ordinary 3-factor group here.")
     w("")
@@ -1654,6 +1658,12 @@ def make_readme(ctx):
     w("- `[scale_groups]`: one group per body, left and right separate, except `forearm_X` = ulna_X + radius_X "
       "(the seed's fitter groups them: `autogroupSymmetricPrefixes(\"ulna\", \"radius\")`; it also groups left with "
       "right, which mmc does not). Massless links are in no group.")
+    w("- `[couplings.<joint>]`: for each of the 8 knee mimic joints, OpenSim's exact function of the knee angle "
+      "(`function = \"simm_spline\"`, knots `x`, values `y`, in the URDF joint's axis convention; a "
+      "MultiplierFunction's scale is folded into `y`). mmc replaces the URDF's linear `<mimic>` by it. Not scaled: "
+      "mmc does not scale prismatic joints, so the knee's spline translations (at most 7 mm) keep their unscaled "
+      "size on a scaled femur (OpenSim scales them with the femur; the difference is at most 7 mm x 0.15, about 1 mm, for scale factors "
+      "within 0.85-1.15).")
     w("")
     w("## Marker sets")
     w("")

@@ -2,6 +2,15 @@
 # against; each benchmark checks that the libraries compute the same thing before it times anything.
 find_package(benchmark REQUIRED)
 
+# Benchmarks measure what a user's build gets: the default flags (baseline x86-64), unless MMC_BENCH_NATIVE asks for
+# the build machine's instruction set (AVX2 / AVX-512 and FMA), to show what vectorised code gains.
+option(MMC_BENCH_NATIVE "Build the benchmarks with -march=native" OFF)
+function(mmc_benchmark_flags target)
+  if(MMC_BENCH_NATIVE AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${target} PRIVATE -march=native)
+  endif()
+endfunction()
+
 # --- comparison libraries (optional) ----------------------------------------------------------------------------
 find_package(DART 6.12 COMPONENTS utils-urdf CONFIG QUIET)
 if(DART_FOUND)
@@ -29,6 +38,7 @@ if(TARGET mmc::urdf AND TARGET mmc::toml)
   add_executable(mmc_bench_kinematics bench_kinematics.cpp)
   target_link_libraries(mmc_bench_kinematics PRIVATE mmc::mmc mmc::urdf mmc::toml benchmark::benchmark)
   target_compile_definitions(mmc_bench_kinematics PRIVATE MMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  mmc_benchmark_flags(mmc_bench_kinematics)
   if(DART_FOUND)
     # Eigen objects cross into Debian's libdart, built for baseline x86-64 (16-byte alignment, plain malloc). No
     # -march=native is added here; the definitions below (Eigen's defaults on baseline x86-64) keep the layouts and

@@ -194,6 +194,37 @@ BENCHMARK(BM_mmc_JacobianOnly)->UseManualTime();
 
 // --- DART --------------------------------------------------------------------------------------------------------
 
+// The timed loops of the outside libraries: set the pose, compute the 87 marker positions (and the compact
+// Jacobians), the same work as BM_mmc_FK / BM_mmc_Jacobian.
+template <typename Library>
+void timeLibraryFK(benchmark::State& state, Library& library) {
+  const Setup& s = setup();
+  Matrix3X positions(3, s.model.numMarkers());
+  std::size_t i = 0;
+  for (auto _ : state) {
+    library.setPositions(s.poses[i++ % kNumPoses].data());
+    library.markerPositions(positions);
+    benchmark::DoNotOptimize(positions.data());
+    benchmark::ClobberMemory();
+  }
+}
+
+template <typename Library>
+void timeLibraryJacobian(benchmark::State& state, Library& library) {
+  const Setup& s = setup();
+  Matrix3X positions(3, s.model.numMarkers());
+  Matrix3X jacobian(3, s.model.markerJacobianColumns());
+  std::size_t i = 0;
+  for (auto _ : state) {
+    library.setPositions(s.poses[i++ % kNumPoses].data());
+    library.markerPositions(positions);
+    library.markerJacobians(jacobian);
+    benchmark::DoNotOptimize(positions.data());
+    benchmark::DoNotOptimize(jacobian.data());
+    benchmark::ClobberMemory();
+  }
+}
+
 #ifdef MMC_BENCH_HAVE_DART
 
 /// The URDF as a DART Skeleton (fixed root) with one SimpleFrame per marker on the BodyNode of the marker's link.
@@ -287,35 +318,10 @@ DartModel& dartModel() {
   return d;
 }
 
-void BM_dart_FK(benchmark::State& state) {
-  const Setup& s = setup();
-  DartModel& d = dartModel();
-  Matrix3X positions(3, s.model.numMarkers());
-  std::size_t i = 0;
-  for (auto _ : state) {
-    d.setPositions(s.poses[i++ % kNumPoses].data());
-    d.markerPositions(positions);
-    benchmark::DoNotOptimize(positions.data());
-    benchmark::ClobberMemory();
-  }
-}
+void BM_dart_FK(benchmark::State& state) { timeLibraryFK(state, dartModel()); }
 BENCHMARK(BM_dart_FK);
 
-void BM_dart_Jacobian(benchmark::State& state) {
-  const Setup& s = setup();
-  DartModel& d = dartModel();
-  Matrix3X positions(3, s.model.numMarkers());
-  Matrix3X jacobian(3, s.model.markerJacobianColumns());
-  std::size_t i = 0;
-  for (auto _ : state) {
-    d.setPositions(s.poses[i++ % kNumPoses].data());
-    d.markerPositions(positions);
-    d.markerJacobians(jacobian);
-    benchmark::DoNotOptimize(positions.data());
-    benchmark::DoNotOptimize(jacobian.data());
-    benchmark::ClobberMemory();
-  }
-}
+void BM_dart_Jacobian(benchmark::State& state) { timeLibraryJacobian(state, dartModel()); }
 BENCHMARK(BM_dart_Jacobian);
 
 #endif  // MMC_BENCH_HAVE_DART
@@ -422,35 +428,10 @@ KdlModel& kdlModel() {
   return k;
 }
 
-void BM_kdl_FK(benchmark::State& state) {
-  const Setup& s = setup();
-  KdlModel& k = kdlModel();
-  Matrix3X positions(3, s.model.numMarkers());
-  std::size_t i = 0;
-  for (auto _ : state) {
-    k.setPositions(s.poses[i++ % kNumPoses].data());
-    k.markerPositions(positions);
-    benchmark::DoNotOptimize(positions.data());
-    benchmark::ClobberMemory();
-  }
-}
+void BM_kdl_FK(benchmark::State& state) { timeLibraryFK(state, kdlModel()); }
 BENCHMARK(BM_kdl_FK);
 
-void BM_kdl_Jacobian(benchmark::State& state) {
-  const Setup& s = setup();
-  KdlModel& k = kdlModel();
-  Matrix3X positions(3, s.model.numMarkers());
-  Matrix3X jacobian(3, s.model.markerJacobianColumns());
-  std::size_t i = 0;
-  for (auto _ : state) {
-    k.setPositions(s.poses[i++ % kNumPoses].data());
-    k.markerPositions(positions);
-    k.markerJacobians(jacobian);
-    benchmark::DoNotOptimize(positions.data());
-    benchmark::DoNotOptimize(jacobian.data());
-    benchmark::ClobberMemory();
-  }
-}
+void BM_kdl_Jacobian(benchmark::State& state) { timeLibraryJacobian(state, kdlModel()); }
 BENCHMARK(BM_kdl_Jacobian);
 
 #endif  // MMC_BENCH_HAVE_KDL

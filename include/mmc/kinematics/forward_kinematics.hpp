@@ -13,6 +13,26 @@ namespace mmc::kinematics {
 namespace detail {
 
 /// M * Rot(unit axis k, angle) for an axis-aligned rotation: only two columns change.
+/// out = A * B for 3x3 matrices, written out so that it inlines into the joint loop (Eigen's fixed-size product is
+/// called out of line there) and the compiler schedules the 27 multiply-adds freely. `out` must not alias A or B.
+template <typename S>
+inline void multiply3(const Mat3<S>& A, const Mat3<S>& B, Mat3<S>& out) {
+  for (int j = 0; j < 3; ++j) {
+    const S b0 = B(0, j), b1 = B(1, j), b2 = B(2, j);
+    out(0, j) = A(0, 0) * b0 + A(0, 1) * b1 + A(0, 2) * b2;
+    out(1, j) = A(1, 0) * b0 + A(1, 1) * b1 + A(1, 2) * b2;
+    out(2, j) = A(2, 0) * b0 + A(2, 1) * b1 + A(2, 2) * b2;
+  }
+}
+
+/// out = A * v + t (3x3 times 3-vector plus 3-vector); `out` must not alias v or t.
+template <typename S>
+inline void multiplyAdd3(const Mat3<S>& A, const Vec3<S>& v, const Vec3<S>& t, Vec3<S>& out) {
+  out(0) = A(0, 0) * v(0) + A(0, 1) * v(1) + A(0, 2) * v(2) + t(0);
+  out(1) = A(1, 0) * v(0) + A(1, 1) * v(1) + A(1, 2) * v(2) + t(1);
+  out(2) = A(2, 0) * v(0) + A(2, 1) * v(1) + A(2, 2) * v(2) + t(2);
+}
+
 template <int K, typename S>
 inline void multiplyByAxisRotationFixed(const Mat3<S>& M, const S& c, const S& s, Mat3<S>& out) {
   constexpr int i = (K + 1) % 3, j = (K + 2) % 3;
@@ -66,7 +86,9 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
   }
   sinCosBatch(data.revolute_angle.data(), data.joint_sin.data(), data.joint_cos.data(), model.numRevoluteJoints());
   const Transform<S> world;
-  for (int b = 0; b < nb; ++b) {
+  const int* order = model.fkOrder().data();
+  for (int i = 0; i < nb; ++i) {
+    const int b = order[i];
     const FkStep<S>& f = steps[b];
     const Transform<S>& world_from_parent = f.parent >= 0 ? data.world_from_body[f.parent] : world;
     Transform<S>& out = data.world_from_body[b];
@@ -77,7 +99,7 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         if (f.rotation_identity)
           out.R = world_from_parent.R;
         else
-          out.R.noalias() = world_from_parent.R * f.R;
+          detail::multiply3(world_from_parent.R, f.R, out.R);
         break;
       case FkStep<S>::kRevoluteAligned:
         detail::multiplyByAxisRotation<S>(world_from_parent.R, f.axis, data.joint_cos[trig], data.joint_sin[trig],
@@ -85,13 +107,13 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         break;
       case FkStep<S>::kRevoluteAlignedPlaced: {
         Mat3<S> world_from_joint;
-        world_from_joint.noalias() = world_from_parent.R * f.R;
+        detail::multiply3(world_from_parent.R, f.R, world_from_joint);
         detail::multiplyByAxisRotation<S>(world_from_joint, f.axis, data.joint_cos[trig], data.joint_sin[trig], out.R);
         break;
       }
       case FkStep<S>::kRevoluteGeneral: {
         const Mat3<S> parent_from_child = f.R + data.joint_sin[trig] * f.RK + (S(1) - data.joint_cos[trig]) * f.RKK;
-        out.R.noalias() = world_from_parent.R * parent_from_child;
+        detail::multiply3(world_from_parent.R, parent_from_child, out.R);
         break;
       }
       default:
@@ -108,7 +130,7 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         if (f.rotation_identity)
           out.R = world_from_parent.R;
         else
-          out.R.noalias() = world_from_parent.R * f.R;
+          detail::multiply3(world_from_parent.R, f.R, out.R);
         origin.noalias() += f.R * (f.axis_vector * data.joint_value[b]);
         break;
       case FkStep<S>::kGeneral: {
@@ -136,8 +158,7 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
       default:
         break;
     }
-    out.t.noalias() = world_from_parent.R * origin;
-    out.t += world_from_parent.t;
+    detail::multiplyAdd3(world_from_parent.R, origin, world_from_parent.t, out.t);
   }
 }
 

@@ -6,6 +6,7 @@
 #include <mmc/kinematics/axis_function.hpp>
 #include <mmc/kinematics/transform.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string>
@@ -283,6 +284,9 @@ class Model {
   const std::vector<FkStep<S>>& fkSteps() const { return fk_steps_; }
   /// Number of revolute joints (the size of the batched sines and cosines).
   int numRevoluteJoints() const { return num_revolute_; }
+  /// The bodies by depth in the tree (a parent still comes before its child): forwardKinematics visits them in this
+  /// order so that consecutive bodies are mostly siblings, not parent and child, and the processor overlaps them.
+  const std::vector<int>& fkOrder() const { return fk_order_; }
 
   /// Index of a body / coordinate / marker / scale group by name, or -1.
   int findBody(const std::string& name) const { return find(body_names_, name); }
@@ -458,6 +462,7 @@ class Model {
     m.bodies_with_markers_ = bodies_with_markers_;
     for (const auto& f : fk_steps_) m.fk_steps_.push_back(f.template cast<T>());
     m.num_revolute_ = num_revolute_;
+    m.fk_order_ = fk_order_;
     return m;
   }
 
@@ -546,6 +551,11 @@ class Model {
       if (j.type == JointType::Revolute) f.trig_index = num_revolute_++;
       fk_steps_.push_back(f);
     }
+    std::vector<int> depth(numBodies(), 0);
+    for (int b = 0; b < numBodies(); ++b) depth[b] = joints_[b].parent >= 0 ? depth[joints_[b].parent] + 1 : 0;
+    fk_order_.resize(numBodies());
+    for (int b = 0; b < numBodies(); ++b) fk_order_[b] = b;
+    std::stable_sort(fk_order_.begin(), fk_order_.end(), [&](int a, int b) { return depth[a] < depth[b]; });
   }
 
   void rebuildMarkerLayout() {
@@ -581,6 +591,7 @@ class Model {
   std::vector<int> marker_jacobian_offset_;
   int marker_jacobian_columns_ = 0;
   std::vector<FkStep<S>> fk_steps_;
+  std::vector<int> fk_order_;
   int num_revolute_ = 0;
   std::vector<int> marker_bodies_;
   Eigen::Matrix<S, 3, Eigen::Dynamic> marker_offsets_;

@@ -105,4 +105,41 @@ struct MarkerTrajectories {
   }
 };
 
+/// Joint angles over time: frames x coordinates, with the coordinate names (the model's) and the rate. Rotational
+/// coordinates in radians, translations in metres (files convert at the io boundary, e.g. .mot in degrees).
+struct Motion {
+  std::vector<std::string> coordinate_names;
+  double fps = 0.0;
+  int frames = 0;
+  std::vector<double> values;  ///< frames x coordinates, row-major
+
+  Motion() = default;
+  Motion(int num_frames, std::vector<std::string> names, double rate)
+      : coordinate_names(std::move(names)), fps(rate), frames(num_frames) {
+    check(num_frames >= 0, "Motion", "negative frame count ", num_frames);
+    values.assign(static_cast<std::size_t>(num_frames) * numCoordinates(), 0.0);
+  }
+
+  int numCoordinates() const { return static_cast<int>(coordinate_names.size()); }
+  double& at(int frame, int coordinate) {
+    return values[static_cast<std::size_t>(frame) * numCoordinates() + coordinate];
+  }
+  double at(int frame, int coordinate) const {
+    return values[static_cast<std::size_t>(frame) * numCoordinates() + coordinate];
+  }
+  /// The coordinates of one frame.
+  Eigen::Map<Eigen::VectorXd> row(int frame) {
+    return {values.data() + static_cast<std::size_t>(frame) * numCoordinates(), numCoordinates()};
+  }
+  Eigen::Map<const Eigen::VectorXd> row(int frame) const {
+    return {values.data() + static_cast<std::size_t>(frame) * numCoordinates(), numCoordinates()};
+  }
+  /// Index of a coordinate by name, or -1.
+  int find(const std::string& name) const {
+    for (int i = 0; i < numCoordinates(); ++i)
+      if (coordinate_names[i] == name) return i;
+    return -1;
+  }
+};
+
 }  // namespace mmc

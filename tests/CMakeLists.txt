@@ -9,6 +9,7 @@ set(MMC_CORE_TEST_SOURCES
   kinematics/test_forward_kinematics.cpp
   io/test_urdf.cpp
   kinematics/test_full_body_model.cpp
+  triangulation/test_triangulation.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp)

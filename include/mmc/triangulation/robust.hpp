@@ -1,0 +1,423 @@
+// Robust triangulation by agreement of camera pairs (Roy et al. 2022), and whole-session triangulation of Detections.
+//
+// The method of S. K. Roy, L. Citraro, S. Honari, P. Fua, "On Triangulation as a Form of Self-Supervision for 3D
+// Human Pose Estimation" (3DV 2022, arXiv:2203.15865), as the published pipeline implements it (Cotton et al. 2023;
+// MultiCameraTracking, multi_camera/analysis/camera.py, robust_triangulate_points):
+//   1. confidences are binarised: a view is used when its confidence is > 0.5 (and its pixel is finite);
+//   2. every pair of used views is triangulated with the DLT (both weights 1);
+//   3. the geometric median of the pair points is found by Weiszfeld's algorithm (at most 100 iterations, stop when
+//      the estimate moves less than 0.01 mm; started at the mean);
+//   4. each pair gets the weight exp(-e^2 / sigma^2), e its distance to the median, sigma = 150 mm;
+//   5. each camera gets the median of the weights of its pairs (NumPy's nanmedian: the mean of the two middle values
+//      for an even count), 0 when it has none;
+//   6. the point is the weighted DLT of all views with these weights. The pipeline *replaces* the detector confidence
+//      by the camera weight (robust_points = points2d.at[..., -1].set(robust_weights)); it does not multiply them.
+//      RobustFinalWeights::kConfidenceTimesCameraWeight offers the product. The 3D confidence is sum w^2 / sum w of
+//      the final weights.
+// Differences from the pipeline's code, all deliberate: it enumerates the pairs of the first 8 cameras only (a
+// hard-coded range(1, 8)); here every pair of the C cameras is used. Its Weiszfeld step divides by d + 1e-9 mm;
+// here a point that coincides with the estimate is handled exactly (Vardi and Zhang 2000). It works in mm; here m.
+// The cost is O(C^2) pair solves and O(C^2) per Weiszfeld iteration: no camera subsets are enumerated.
+#pragma once
+
+#include <mmc/camera/camera.hpp>
+#include <mmc/core/error.hpp>
+#include <mmc/core/types.hpp>
+#include <mmc/triangulation/dlt.hpp>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace mmc::triangulation {
+
+/// Which weights the final DLT of the robust triangulation uses.
+enum class RobustFinalWeights {
+  kCameraWeight,                 ///< the camera weights alone (the pipeline)
+  kConfidenceTimesCameraWeight,  ///< detector confidence x camera weight
+};
+
+struct RobustOptions {
+  /// Views with a confidence above this are used, with weight 1, in the pair triangulations (pipeline: 0.5).
+  double confidence_threshold = 0.5;
+  /// Roll-off of the pair weight exp(-e^2 / sigma^2) (m; pipeline: 150 mm).
+  double sigma = 0.150;
+  /// Weiszfeld's algorithm: at most this many iterations (pipeline: 100) ...
+  int max_median_iterations = 100;
+  /// ... stopping when the estimate moves by less than this (m; pipeline: 0.01 mm).
+  double median_tolerance = 1e-5;
+  RobustFinalWeights final_weights = RobustFinalWeights::kCameraWeight;
+  DltSolver solver = DltSolver::kInverseIteration;
+};
+
+/// The geometric median of a point set (the point minimising the sum of Euclidean distances) and how it was found.
+struct GeometricMedian {
+  Eigen::Vector3d point = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  int iterations = 0;
+  bool converged = false;  ///< the last step was below the tolerance, or the estimate is provably the median
+};
+
+/// Distances below this (m) count as "the estimate coincides with a data point" in Weiszfeld's algorithm.
+inline constexpr double kCoincidentDistance = 1e-12;
+
+/// Scratch space of the robust triangulation, reused across points so that the hot path does not allocate (it grows
+/// to the largest camera count seen, then stays).
+class RobustWorkspace {
+ public:
+  /// Makes room for `num_cameras` cameras.
+  void reserve(int num_cameras) {
+    if (num_cameras <= capacity_) return;
+    capacity_ = num_cameras;
+    const int max_pairs = num_cameras * (num_cameras - 1) / 2;
+    cameras.resize(num_cameras);
+    normal.resize(num_cameras);
+    pair_x.resize(max_pairs);
+    pair_y.resize(max_pairs);
+    pair_z.resize(max_pairs);
+    scratch.resize(max_pairs);
+    pair_a.resize(max_pairs);
+    pair_b.resize(max_pairs);
+    pair_error.resize(static_cast<std::size_t>(num_cameras) * num_cameras);
+    camera_errors.resize(num_cameras);
+    weights.resize(num_cameras);
+  }
+
+  std::vector<int> cameras;              ///< indices of the used views
+  std::vector<Eigen::Matrix4d> normal;   ///< unweighted normal matrix of each used view
+  Eigen::ArrayXd pair_x, pair_y, pair_z;  ///< pair points (structure of arrays, for vectorised Weiszfeld steps)
+  Eigen::ArrayXd scratch;                 ///< distances and inverse distances of a Weiszfeld step
+  std::vector<int> pair_a, pair_b;        ///< the used-view indices of each pair
+  std::vector<double> pair_error;         ///< used x used matrix of pair distances to the median (NaN: no pair)
+  std::vector<double> camera_errors;      ///< one camera's pair distances, for its median
+  std::vector<double> weights;            ///< final weight of each view
+
+ private:
+  int capacity_ = 0;
+};
+
+namespace detail {
+
+/// Weiszfeld's algorithm on n points given as coordinate arrays, with the modification of Y. Vardi and C.-H. Zhang,
+/// "The multivariate L1-median and associated data depth", PNAS 97 (2000), for an estimate that coincides with a
+/// data point: with eta points at the estimate y, T the Weiszfeld point of the others and r = |sum (x_i - y) / d_i|
+/// over the others, y is the median when r <= eta, else y <- (1 - eta / r) T + (eta / r) y. `scratch` holds n values.
+inline GeometricMedian geometricMedian(const Eigen::Ref<const Eigen::ArrayXd>& x, const Eigen::Ref<const Eigen::ArrayXd>& y,
+                                       const Eigen::Ref<const Eigen::ArrayXd>& z, Eigen::Ref<Eigen::ArrayXd> scratch,
+                                       int max_iterations, double tolerance) {
+  GeometricMedian result;
+  const Eigen::Index n = x.size();
+  if (n == 0) return result;
+  Eigen::Vector3d estimate(x.mean(), y.mean(), z.mean());
+  result.point = estimate;
+  if (n == 1) {
+    result.converged = true;
+    return result;
+  }
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    result.iterations = iteration + 1;
+    scratch = ((x - estimate.x()).square() + (y - estimate.y()).square() + (z - estimate.z()).square()).sqrt();
+    int coincident = 0;
+    if (scratch.minCoeff() <= kCoincidentDistance) {
+      coincident = static_cast<int>((scratch <= kCoincidentDistance).count());
+      scratch = (scratch <= kCoincidentDistance).select(Eigen::ArrayXd::Zero(n), scratch.inverse());
+    } else {
+      scratch = scratch.inverse();
+    }
+    const double sum_w = scratch.sum();
+    if (!(sum_w > 0.0)) {  // every point sits on the estimate
+      result.converged = true;
+      return result;
+    }
+    const Eigen::Vector3d weighted((scratch * x).sum(), (scratch * y).sum(), (scratch * z).sum());
+    const Eigen::Vector3d weiszfeld = weighted / sum_w;
+    Eigen::Vector3d next = weiszfeld;
+    if (coincident > 0) {
+      const double r = (weighted - sum_w * estimate).norm();  // |sum over the others of (x_i - y) / d_i|
+      if (r <= coincident) {  // the subgradient condition: y is the median
+        result.converged = true;
+        return result;
+      }
+      const double gamma = coincident / r;
+      next = (1.0 - gamma) * weiszfeld + gamma * estimate;
+    }
+    const double step = (next - estimate).norm();
+    estimate = next;
+    result.point = estimate;
+    if (!(step >= tolerance)) {  // also stops on NaN
+      result.converged = step < tolerance;
+      return result;
+    }
+  }
+  return result;
+}
+
+/// NumPy's median of values[0, n) (reorders them): the middle value, or the mean of the two middle ones. The
+/// caller passes f = the map applied to each value before averaging (a pair weight from a distance), which is
+/// monotone, so only the middle values need it.
+template <typename Map>
+double medianOf(double* values, int n, Map f) {
+  const int middle = n / 2;
+  std::nth_element(values, values + middle, values + n);
+  const double upper = values[middle];
+  if (n % 2 == 1) return f(upper);
+  const double lower = *std::max_element(values, values + middle);
+  return 0.5 * (f(lower) + f(upper));
+}
+
+}  // namespace detail
+
+/// The geometric median of `points` by Weiszfeld's algorithm started at their mean (see detail::geometricMedian).
+inline GeometricMedian geometricMedian(const std::vector<Eigen::Vector3d>& points, int max_iterations = 100,
+                                       double tolerance = 1e-5) {
+  const Eigen::Index n = static_cast<Eigen::Index>(points.size());
+  Eigen::ArrayXd x(n), y(n), z(n), scratch(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    x(i) = points[i].x();
+    y(i) = points[i].y();
+    z(i) = points[i].z();
+  }
+  return detail::geometricMedian(x, y, z, scratch, max_iterations, tolerance);
+}
+
+/// Robust triangulation of one point (see the top of this file). projections[i] and observations[i] (undistorted
+/// pixel, detector confidence) are camera i's; `camera_weights`, when given, receives the num_views final weights
+/// (0 for views not used). Fewer than two views above the threshold, or fewer than two with a weight > 0, gives a
+/// NaN point, confidence 0 and kTooFewViews.
+inline TriangulatedPoint triangulateRobust(const ProjectionMatrix* projections, const ViewObservation* observations,
+                                           int num_views, const RobustOptions& options, RobustWorkspace& workspace,
+                                           double* camera_weights = nullptr) {
+  TriangulatedPoint result;
+  workspace.reserve(num_views);
+  if (camera_weights) std::fill(camera_weights, camera_weights + num_views, 0.0);
+
+  // 1. The used views and their unweighted normal matrices.
+  int used = 0;
+  for (int i = 0; i < num_views; ++i) {
+    const ViewObservation& observation = observations[i];
+    if (!(observation.weight > options.confidence_threshold) || !std::isfinite(observation.u) ||
+        !std::isfinite(observation.v)) {
+      continue;
+    }
+    workspace.cameras[used] = i;
+    workspace.normal[used] = detail::viewNormalMatrix(projections[i], observation.u, observation.v);
+    ++used;
+  }
+  if (used < 2) return result;
+
+  // 2. Every pair.
+  int num_pairs = 0;
+  for (int a = 0; a < used; ++a) {
+    for (int b = a + 1; b < used; ++b) {
+      Eigen::Vector3d point;
+      const Eigen::Matrix4d M = workspace.normal[a] + workspace.normal[b];
+      if (detail::solveNormalMatrix(M, options.solver, point) != TriangulationStatus::kOk) continue;
+      workspace.pair_x(num_pairs) = point.x();
+      workspace.pair_y(num_pairs) = point.y();
+      workspace.pair_z(num_pairs) = point.z();
+      workspace.pair_a[num_pairs] = a;
+      workspace.pair_b[num_pairs] = b;
+      ++num_pairs;
+    }
+  }
+  if (num_pairs == 0) {
+    result.status = TriangulationStatus::kDegenerate;
+    return result;
+  }
+
+  // 3. Their geometric median.
+  const GeometricMedian median =
+      detail::geometricMedian(workspace.pair_x.head(num_pairs), workspace.pair_y.head(num_pairs),
+                              workspace.pair_z.head(num_pairs), workspace.scratch.head(num_pairs),
+                              options.max_median_iterations, options.median_tolerance);
+  if (!median.point.allFinite()) {
+    result.status = TriangulationStatus::kDegenerate;
+    return result;
+  }
+
+  // 4-5. Pair distances to the median; each camera's weight is the median of exp(-e^2 / sigma^2) over its pairs.
+  std::fill(workspace.pair_error.begin(), workspace.pair_error.begin() + static_cast<std::size_t>(used) * used,
+            std::numeric_limits<double>::quiet_NaN());
+  for (int p = 0; p < num_pairs; ++p) {
+    const double e = std::sqrt((workspace.pair_x(p) - median.point.x()) * (workspace.pair_x(p) - median.point.x()) +
+                               (workspace.pair_y(p) - median.point.y()) * (workspace.pair_y(p) - median.point.y()) +
+                               (workspace.pair_z(p) - median.point.z()) * (workspace.pair_z(p) - median.point.z()));
+    workspace.pair_error[workspace.pair_a[p] * used + workspace.pair_b[p]] = e;
+    workspace.pair_error[workspace.pair_b[p] * used + workspace.pair_a[p]] = e;
+  }
+  const double inv_sigma2 = 1.0 / (options.sigma * options.sigma);
+  const auto pair_weight = [inv_sigma2](double e) { return std::exp(-e * e * inv_sigma2); };
+
+  // 6. The weighted DLT.
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  double sum_w = 0.0, sum_w2 = 0.0;
+  int weighted_views = 0;
+  for (int a = 0; a < used; ++a) {
+    int count = 0;
+    const double* row = workspace.pair_error.data() + static_cast<std::size_t>(a) * used;
+    for (int b = 0; b < used; ++b) {
+      if (std::isfinite(row[b])) workspace.camera_errors[count++] = row[b];
+    }
+    double w = count > 0 ? detail::medianOf(workspace.camera_errors.data(), count, pair_weight) : 0.0;
+    const int camera = workspace.cameras[a];
+    if (options.final_weights == RobustFinalWeights::kConfidenceTimesCameraWeight) w *= observations[camera].weight;
+    if (camera_weights) camera_weights[camera] = w;
+    if (!(w > 0.0)) continue;
+    M += (w * w) * workspace.normal[a];
+    sum_w += w;
+    sum_w2 += w * w;
+    ++weighted_views;
+  }
+  result.num_views = weighted_views;
+  if (weighted_views < 2) return result;
+  Eigen::Vector3d point;
+  result.status = detail::solveNormalMatrix(M, options.solver, point);
+  if (!result.ok()) return result;
+  result.point_in_world = point;
+  result.confidence = sum_w2 / sum_w;
+  return result;
+}
+
+/// triangulateRobust() over vectors of equal length (one entry per camera), with its own workspace.
+inline TriangulatedPoint triangulateRobust(const std::vector<ProjectionMatrix>& projections,
+                                           const std::vector<ViewObservation>& observations,
+                                           const RobustOptions& options = {},
+                                           std::vector<double>* camera_weights = nullptr) {
+  check(projections.size() == observations.size(), "triangulateRobust", "expected one observation per camera, got ",
+        observations.size(), " observations for ", projections.size(), " cameras");
+  RobustWorkspace workspace;
+  if (camera_weights) camera_weights->assign(projections.size(), 0.0);
+  return triangulateRobust(projections.data(), observations.data(), static_cast<int>(projections.size()), options,
+                           workspace, camera_weights ? camera_weights->data() : nullptr);
+}
+
+// --- whole frames and sessions ------------------------------------------------------------------------------------
+
+enum class TriangulationMethod {
+  kDlt,     ///< confidence-weighted DLT of all views (dlt.hpp)
+  kRobust,  ///< pairwise agreement, then weighted DLT (this file)
+};
+
+struct TriangulationOptions {
+  TriangulationMethod method = TriangulationMethod::kRobust;
+  DltOptions dlt;
+  RobustOptions robust;
+};
+
+/// Called as progress(frames_done, frames_total) after each frame of a session.
+using TriangulationProgress = std::function<void(int, int)>;
+
+/// Triangulates the keypoints of whole frames of Detections with one rig: each detection is undistorted with its
+/// camera's own model, then each keypoint is triangulated with the chosen method. Holds the projection matrices and
+/// the scratch space, so that a frame does not allocate. Not thread-safe; use one per thread.
+class FrameTriangulator {
+ public:
+  /// `camera_names` are the Detections' cameras, in their order; each must be in the rig (mmc::Error otherwise).
+  FrameTriangulator(const CameraRig& rig, const std::vector<std::string>& camera_names,
+                    const TriangulationOptions& options = {})
+      : options_(options) {
+    check(!camera_names.empty(), "triangulate", "the detections have no cameras");
+    for (const std::string& name : camera_names) {
+      const Camera& camera = rig.camera(name);
+      cameras_.push_back(&camera);
+      projections_.push_back(camera.projectionMatrix());
+    }
+    check(options_.robust.sigma > 0.0, "triangulate", "robust sigma must be positive, got ", options_.robust.sigma);
+    workspace_.reserve(numCameras());
+    point_observations_.resize(cameras_.size());
+  }
+
+  int numCameras() const { return static_cast<int>(cameras_.size()); }
+  const std::vector<ProjectionMatrix>& projections() const { return projections_; }
+
+  /// Undistorts the detections of one frame into `observations` (cameras x keypoints, camera-major).
+  void undistortFrame(const Detections& detections, int frame, std::vector<ViewObservation>& observations) const {
+    const int num_keypoints = detections.numKeypoints();
+    observations.resize(static_cast<std::size_t>(numCameras()) * num_keypoints);
+    for (int c = 0; c < numCameras(); ++c) {
+      const double* values = detections.values.data() + detections.index(frame, c, 0);
+      ViewObservation* out = observations.data() + static_cast<std::size_t>(c) * num_keypoints;
+      for (int k = 0; k < num_keypoints; ++k) {
+        out[k] = undistortObservation(*cameras_[c], values[3 * k], values[3 * k + 1], values[3 * k + 2]);
+      }
+    }
+  }
+
+  /// Triangulates one keypoint of an undistorted frame (see undistortFrame()); `camera_weights` (optional, one per
+  /// camera) receives the final weight of each view.
+  TriangulatedPoint triangulateKeypoint(const std::vector<ViewObservation>& frame_observations, int num_keypoints,
+                                        int keypoint, double* camera_weights = nullptr) {
+    for (int c = 0; c < numCameras(); ++c) {
+      point_observations_[c] = frame_observations[static_cast<std::size_t>(c) * num_keypoints + keypoint];
+    }
+    if (options_.method == TriangulationMethod::kDlt) {
+      const TriangulatedPoint point =
+          triangulateDlt(projections_.data(), point_observations_.data(), numCameras(), options_.dlt);
+      if (camera_weights) {
+        for (int c = 0; c < numCameras(); ++c) {
+          const ViewObservation& o = point_observations_[c];
+          camera_weights[c] = detail::usable(o, options_.dlt.min_weight) && point.ok() ? o.weight : 0.0;
+        }
+      }
+      return point;
+    }
+    return triangulateRobust(projections_.data(), point_observations_.data(), numCameras(), options_.robust,
+                             workspace_, camera_weights);
+  }
+
+  /// Triangulates every keypoint of detections' frame `frame` into frame `out_frame` of `markers` (which must have the
+  /// detections' keypoint count). `statuses`, when given, receives one status per keypoint.
+  void triangulateFrame(const Detections& detections, int frame, MarkerTrajectories& markers, int out_frame,
+                        TriangulationStatus* statuses = nullptr) {
+    const int num_keypoints = detections.numKeypoints();
+    undistortFrame(detections, frame, frame_observations_);
+    for (int k = 0; k < num_keypoints; ++k) {
+      const TriangulatedPoint point = triangulateKeypoint(frame_observations_, num_keypoints, k);
+      markers.point(out_frame, k) = point.point_in_world;
+      markers.pointConfidence(out_frame, k) = point.confidence;
+      if (statuses) statuses[k] = point.status;
+    }
+  }
+
+ private:
+  TriangulationOptions options_;
+  std::vector<const Camera*> cameras_;
+  std::vector<ProjectionMatrix> projections_;
+  RobustWorkspace workspace_;
+  std::vector<ViewObservation> frame_observations_;
+  std::vector<ViewObservation> point_observations_;
+};
+
+/// Triangulates a whole session: frames x keypoints of 3D points (world frame, m) with their confidences, named as
+/// the detections' keypoints, at their rate. Points that cannot be triangulated are NaN with confidence 0; their
+/// reason is in `statuses` (frames x keypoints, row-major) when given. Detections' cameras are matched to the rig by
+/// name (mmc::Error for a camera missing from the rig). `progress` is called after each frame.
+inline MarkerTrajectories triangulate(const CameraRig& rig, const Detections& detections,
+                                      const TriangulationOptions& options = {},
+                                      const TriangulationProgress& progress = {},
+                                      std::vector<TriangulationStatus>* statuses = nullptr) {
+  check(detections.values.size() ==
+            static_cast<std::size_t>(detections.frames) * detections.numCameras() * detections.numKeypoints() * 3,
+        "triangulate", "detections: expected frames x cameras x keypoints x 3 = ", detections.frames, " x ",
+        detections.numCameras(), " x ", detections.numKeypoints(), " x 3 values, got ", detections.values.size());
+  FrameTriangulator triangulator(rig, detections.camera_names, options);
+  MarkerTrajectories markers(detections.frames, detections.keypoint_names, detections.fps);
+  if (statuses) {
+    statuses->assign(static_cast<std::size_t>(detections.frames) * detections.numKeypoints(),
+                     TriangulationStatus::kTooFewViews);
+  }
+  for (int f = 0; f < detections.frames; ++f) {
+    triangulator.triangulateFrame(detections, f, markers, f,
+                                  statuses ? statuses->data() + static_cast<std::size_t>(f) * detections.numKeypoints()
+                                           : nullptr);
+    if (progress) progress(f + 1, detections.frames);
+  }
+  return markers;
+}
+
+}  // namespace mmc::triangulation

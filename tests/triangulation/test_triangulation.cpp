@@ -1,0 +1,457 @@
+// Triangulation: weighted DLT, robust pairwise triangulation, refinement, subject selection and TTA confidence, on
+// synthetic rigs with known truth and on real data (caliscope ChArUco corners).
+#include <gtest/gtest.h>
+
+#include <mmc/camera/camera.hpp>
+#include <mmc/core/types.hpp>
+#include <mmc/io/calibration_toml.hpp>
+#include <mmc/triangulation/dlt.hpp>
+#include <mmc/triangulation/robust.hpp>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace {
+
+using mmc::Camera;
+using mmc::CameraIntrinsics;
+using mmc::CameraModelKind;
+using mmc::CameraRig;
+using namespace mmc::triangulation;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+const std::string kData = std::string(MMC_SOURCE_DIR) + "/../shared/data/";
+
+std::vector<double> distortionFor(CameraModelKind kind, int index) {
+  const double jitter = 1.0 + 0.1 * index;
+  switch (kind) {
+    case CameraModelKind::BrownConrady: return {-0.28 * jitter, 0.09, 0.0012, -0.0007, -0.015};
+    case CameraModelKind::BrownConradyK1: return {-0.22 * jitter};
+    case CameraModelKind::Fisheye: return {0.05 * jitter, -0.012, 0.003, -0.0006};
+  }
+  return {};
+}
+
+/// A camera at `center_in_world` looking at `target` (Z-up world; image y points down, towards -Z).
+Camera lookAt(const std::string& name, CameraModelKind kind, int index, const Eigen::Vector3d& center_in_world,
+              const Eigen::Vector3d& target, double focal) {
+  const Eigen::Vector3d z = (target - center_in_world).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d camera_from_world_rotation;
+  camera_from_world_rotation << x.transpose(), y.transpose(), z.transpose();
+  const Eigen::Vector3d translation = -camera_from_world_rotation * center_in_world;
+  const CameraIntrinsics intrinsics{focal, focal * 1.002, 960.0 + 7.0 * index, 540.0 - 5.0 * index};
+  return Camera(name, 1920, 1080, kind, intrinsics, distortionFor(kind, index), camera_from_world_rotation,
+                translation);
+}
+
+/// `num_cameras` cameras on a ring of radius 4 m around (0, 0, 1), at heights 1.2-2.6 m.
+CameraRig ringRig(int num_cameras, CameraModelKind kind = CameraModelKind::BrownConrady) {
+  CameraRig rig;
+  const double kPi = 3.14159265358979323846;
+  for (int i = 0; i < num_cameras; ++i) {
+    const double angle = 2.0 * kPi * i / num_cameras + 0.1;
+    const Eigen::Vector3d center(4.0 * std::cos(angle), 4.0 * std::sin(angle), 1.2 + 1.4 * ((i * 7) % 5) / 4.0);
+    rig.add(lookAt("cam" + std::to_string(i), kind, i, center, Eigen::Vector3d(0.0, 0.0, 1.0), 1100.0 + 20.0 * i));
+  }
+  return rig;
+}
+
+/// Random points in a 1.6 x 1.6 x 1.8 m box around the ring's centre.
+std::vector<Eigen::Vector3d> randomPoints(int count, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> xy(-0.8, 0.8), z(0.1, 1.9);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < count; ++i) points.emplace_back(xy(rng), xy(rng), z(rng));
+  return points;
+}
+
+/// Raw (distorted) pixels of `point` in every rig camera, with confidence `confidence`.
+std::vector<Eigen::Vector3d> observe(const CameraRig& rig, const Eigen::Vector3d& point, double confidence = 1.0) {
+  std::vector<Eigen::Vector3d> observations;
+  for (const Camera& camera : rig) {
+    Eigen::Vector2d uv;
+    EXPECT_TRUE(camera.project(point, uv));
+    observations.emplace_back(uv.x(), uv.y(), confidence);
+  }
+  return observations;
+}
+
+std::vector<ViewObservation> undistortAll(const CameraRig& rig, const std::vector<Eigen::Vector3d>& raw) {
+  std::vector<ViewObservation> observations;
+  for (std::size_t i = 0; i < rig.size(); ++i) {
+    observations.push_back(undistortObservation(rig[i], raw[i].x(), raw[i].y(), raw[i].z()));
+  }
+  return observations;
+}
+
+/// The DLT by SVD of the stacked, weighted rows (the textbook form), as a reference.
+Eigen::Vector3d dltBySvd(const std::vector<ProjectionMatrix>& projections, const std::vector<ViewObservation>& obs) {
+  Eigen::MatrixXd A(2 * projections.size(), 4);
+  for (std::size_t i = 0; i < projections.size(); ++i) {
+    const ProjectionMatrix& P = projections[i];
+    A.row(2 * i) = obs[i].weight * (obs[i].u * P.row(2) - P.row(0));
+    A.row(2 * i + 1) = obs[i].weight * (obs[i].v * P.row(2) - P.row(1));
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+  const Eigen::Vector4d x = svd.matrixV().col(3);
+  return x.head<3>() / x(3);
+}
+
+const CameraModelKind kAllModels[] = {CameraModelKind::BrownConrady, CameraModelKind::BrownConradyK1,
+                                      CameraModelKind::Fisheye};
+
+// --- DLT ------------------------------------------------------------------------------------------------------------
+
+TEST(DltTriangulation, RecoversNoiseFreePointsExactlyForEveryCameraModel) {
+  for (CameraModelKind kind : kAllModels) {
+    const CameraRig rig = ringRig(6, kind);
+    const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+    double worst = 0.0;
+    for (const Eigen::Vector3d& truth : randomPoints(200, 1)) {
+      const std::vector<ViewObservation> observations = undistortAll(rig, observe(rig, truth, 0.9));
+      for (DltSolver solver : {DltSolver::kInverseIteration, DltSolver::kEigenSolver}) {
+        DltOptions options;
+        options.solver = solver;
+        const TriangulatedPoint point = triangulateDlt(projections, observations, options);
+        ASSERT_TRUE(point.ok()) << mmc::cameraModelName(kind);
+        EXPECT_EQ(point.num_views, 6);
+        worst = std::max(worst, (point.point_in_world - truth).norm());
+      }
+    }
+    EXPECT_LT(worst, 1e-9) << mmc::cameraModelName(kind);
+    RecordProperty(std::string("worst_error_m_") + mmc::cameraModelName(kind), std::to_string(worst));
+  }
+}
+
+TEST(DltTriangulation, RawPixelOverloadUndistortsWithTheCameraModel) {
+  const CameraRig rig = ringRig(4, CameraModelKind::BrownConrady);
+  const Eigen::Vector3d truth(0.3, -0.2, 1.4);
+  const TriangulatedPoint point = triangulateDlt(rig, observe(rig, truth));
+  ASSERT_TRUE(point.ok());
+  EXPECT_LT((point.point_in_world - truth).norm(), 1e-9);
+  // Without undistortion the same pixels give a visibly wrong point: the distortion is not negligible here.
+  std::vector<ViewObservation> raw_as_undistorted;
+  for (const Eigen::Vector3d& o : observe(rig, truth)) raw_as_undistorted.push_back({o.x(), o.y(), o.z()});
+  const TriangulatedPoint wrong = triangulateDlt(projectionMatrices(rig), raw_as_undistorted);
+  EXPECT_GT((wrong.point_in_world - truth).norm(), 1e-3);
+}
+
+TEST(DltTriangulation, AgreesWithTheSvdOfTheStackedRowsOnNoisyData) {
+  const CameraRig rig = ringRig(8, CameraModelKind::BrownConrady);
+  const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 3.0);
+  std::uniform_real_distribution<double> confidence(0.3, 1.0);
+  double worst_inverse = 0.0, worst_eigen = 0.0;
+  for (const Eigen::Vector3d& truth : randomPoints(300, 2)) {
+    std::vector<Eigen::Vector3d> raw = observe(rig, truth);
+    for (Eigen::Vector3d& o : raw) o += Eigen::Vector3d(noise(rng), noise(rng), 0.0), o.z() = confidence(rng);
+    const std::vector<ViewObservation> observations = undistortAll(rig, raw);
+    const Eigen::Vector3d reference = dltBySvd(projections, observations);
+    DltOptions options;
+    const TriangulatedPoint inverse = triangulateDlt(projections, observations, options);
+    options.solver = DltSolver::kEigenSolver;
+    const TriangulatedPoint eigen = triangulateDlt(projections, observations, options);
+    ASSERT_TRUE(inverse.ok() && eigen.ok());
+    worst_inverse = std::max(worst_inverse, (inverse.point_in_world - reference).norm());
+    worst_eigen = std::max(worst_eigen, (eigen.point_in_world - reference).norm());
+  }
+  EXPECT_LT(worst_inverse, 1e-9);
+  EXPECT_LT(worst_eigen, 1e-9);
+}
+
+TEST(DltTriangulation, OneViewGivesNaNWithStatus) {
+  const CameraRig rig = ringRig(4);
+  std::vector<Eigen::Vector3d> raw = observe(rig, Eigen::Vector3d(0.1, 0.2, 1.0));
+  raw[1].z() = 0.0;                // confidence 0
+  raw[2] = {kNaN, kNaN, 0.0};      // missing
+  raw[3].x() = kNaN;               // NaN pixel with a confidence
+  const TriangulatedPoint point = triangulateDlt(rig, raw);
+  EXPECT_EQ(point.status, TriangulationStatus::kTooFewViews);
+  EXPECT_STREQ(statusName(point.status), "too few views");
+  EXPECT_TRUE(point.point_in_world.array().isNaN().all());
+  EXPECT_EQ(point.confidence, 0.0);
+  EXPECT_EQ(point.num_views, 1);
+  const TriangulatedPoint none = triangulateDlt(rig, std::vector<Eigen::Vector3d>(4, Eigen::Vector3d(kNaN, kNaN, 0)));
+  EXPECT_EQ(none.status, TriangulationStatus::kTooFewViews);
+  EXPECT_EQ(none.num_views, 0);
+}
+
+TEST(DltTriangulation, SkipsViewsBelowTheThresholdAndReportsSumW2OverSumW) {
+  const CameraRig rig = ringRig(4);
+  const Eigen::Vector3d truth(-0.2, 0.1, 0.8);
+  std::vector<Eigen::Vector3d> raw = observe(rig, truth);
+  const double weights[] = {0.9, 0.6, 0.25, 0.4};
+  for (int i = 0; i < 4; ++i) raw[i].z() = weights[i];
+  raw[2].x() += 300.0;  // a wrong detection with a low confidence
+  DltOptions options;
+  options.min_weight = 0.3;
+  const TriangulatedPoint point = triangulateDlt(rig, raw, options);
+  ASSERT_TRUE(point.ok());
+  EXPECT_EQ(point.num_views, 3);
+  EXPECT_LT((point.point_in_world - truth).norm(), 1e-9);
+  EXPECT_NEAR(point.confidence, (0.81 + 0.36 + 0.16) / (0.9 + 0.6 + 0.4), 1e-15);
+  options.min_weight = 0.95;
+  EXPECT_EQ(triangulateDlt(rig, raw, options).status, TriangulationStatus::kTooFewViews);
+}
+
+TEST(DltTriangulation, ParallelRaysAreDegenerate) {
+  // Two cameras with the same centre see a point along the same ray: no finite point is fixed.
+  CameraRig rig;
+  const Eigen::Vector3d center(4.0, 0.0, 1.0);
+  rig.add(lookAt("a", CameraModelKind::BrownConradyK1, 0, center, Eigen::Vector3d(0, 0, 1), 1000.0));
+  rig.add(lookAt("b", CameraModelKind::BrownConradyK1, 1, center, Eigen::Vector3d(0, 0.3, 1.1), 1200.0));
+  const TriangulatedPoint point = triangulateDlt(rig, observe(rig, Eigen::Vector3d(0.1, 0.1, 1.0)));
+  EXPECT_NE(point.status, TriangulationStatus::kOk);
+  EXPECT_TRUE(point.point_in_world.array().isNaN().all());
+  EXPECT_EQ(point.confidence, 0.0);
+}
+
+// --- geometric median -------------------------------------------------------------------------------------------------
+
+double sumOfDistances(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& y) {
+  double sum = 0.0;
+  for (const Eigen::Vector3d& p : points) sum += (p - y).norm();
+  return sum;
+}
+
+TEST(RobustGeometricMedian, SymmetricSetsAndPointsThatCoincideWithTheEstimate) {
+  // The corners of a square: the centre.
+  const std::vector<Eigen::Vector3d> square = {{1, 1, 0}, {-1, 1, 0}, {-1, -1, 0}, {1, -1, 0}};
+  EXPECT_LT((geometricMedian(square).point - Eigen::Vector3d::Zero()).norm(), 1e-12);
+  // Collinear points: the median is the middle data point, which plain Weiszfeld only approaches.
+  const std::vector<Eigen::Vector3d> line = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}, {10, 0, 0}};
+  const GeometricMedian on_line = geometricMedian(line);
+  EXPECT_TRUE(on_line.converged);
+  EXPECT_LT((on_line.point - Eigen::Vector3d(2, 0, 0)).norm(), 1e-5);
+  // The start (the mean) is a data point and is the median: stop there at once.
+  const std::vector<Eigen::Vector3d> star = {{0, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}};
+  const GeometricMedian at_start = geometricMedian(star);
+  EXPECT_TRUE(at_start.converged);
+  EXPECT_EQ(at_start.iterations, 1);
+  EXPECT_EQ(at_start.point, Eigen::Vector3d::Zero());
+  // The start is a data point but not the median: it must move off it (Vardi-Zhang), towards the cluster at x = 1.
+  const std::vector<Eigen::Vector3d> pulled = {{0, 0, 0},   {1, 0.1, 0},  {1, -0.1, 0},
+                                               {1, 0, 0.1}, {1, 0, -0.1}, {-4, 0, 0}};
+  const GeometricMedian moved = geometricMedian(pulled, 1000, 1e-12);
+  EXPECT_TRUE(moved.converged);
+  EXPECT_GT(moved.point.x(), 0.5);
+  EXPECT_LT(sumOfDistances(pulled, moved.point), sumOfDistances(pulled, Eigen::Vector3d::Zero()) - 0.1);
+  for (const Eigen::Vector3d& step : {Eigen::Vector3d(1e-4, 0, 0), Eigen::Vector3d(0, 1e-4, 0),
+                                      Eigen::Vector3d(0, 0, 1e-4), Eigen::Vector3d(-1e-4, 0, 0)}) {
+    EXPECT_LE(sumOfDistances(pulled, moved.point), sumOfDistances(pulled, moved.point + step) + 1e-12);
+  }
+  // One point, and all points equal.
+  EXPECT_EQ(geometricMedian({{1, 2, 3}}).point, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(geometricMedian({{1, 2, 3}, {1, 2, 3}, {1, 2, 3}}).point, Eigen::Vector3d(1, 2, 3));
+  EXPECT_TRUE(geometricMedian({}).point.array().isNaN().all());
+}
+
+TEST(RobustGeometricMedian, RandomCloudsSatisfyTheOptimalityCondition) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  for (int trial = 0; trial < 50; ++trial) {
+    std::vector<Eigen::Vector3d> points;
+    for (int i = 0; i < 45; ++i) points.emplace_back(noise(rng), noise(rng), noise(rng));
+    for (int i = 0; i < 8; ++i) points.emplace_back(0.5 + noise(rng), 0.3, -0.2);  // outlier pairs
+    const GeometricMedian median = geometricMedian(points, 100, 1e-5);
+    EXPECT_TRUE(median.converged);
+    EXPECT_LT(median.point.norm(), 0.01);  // not pulled to the outliers (the mean is ~75 mm off)
+    for (int axis = 0; axis < 3; ++axis) {
+      Eigen::Vector3d step = Eigen::Vector3d::Zero();
+      step(axis) = 1e-4;
+      const double at = sumOfDistances(points, median.point);
+      EXPECT_LE(at, sumOfDistances(points, median.point + step) + 1e-7);
+      EXPECT_LE(at, sumOfDistances(points, median.point - step) + 1e-7);
+    }
+  }
+}
+
+// --- robust triangulation ---------------------------------------------------------------------------------------------
+
+TEST(RobustTriangulation, RecoversNoiseFreePointsExactlyForEveryCameraModel) {
+  for (CameraModelKind kind : kAllModels) {
+    const CameraRig rig = ringRig(7, kind);
+    const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+    double worst = 0.0;
+    for (const Eigen::Vector3d& truth : randomPoints(200, 4)) {
+      std::vector<double> weights;
+      const TriangulatedPoint point =
+          triangulateRobust(projections, undistortAll(rig, observe(rig, truth, 0.8)), {}, &weights);
+      ASSERT_TRUE(point.ok());
+      EXPECT_EQ(point.num_views, 7);
+      for (double w : weights) EXPECT_NEAR(w, 1.0, 1e-12);
+      EXPECT_NEAR(point.confidence, 1.0, 1e-12);  // the pipeline's confidence uses the camera weights
+      worst = std::max(worst, (point.point_in_world - truth).norm());
+    }
+    EXPECT_LT(worst, 1e-9) << mmc::cameraModelName(kind);
+  }
+}
+
+TEST(RobustTriangulation, RejectsOutlierViewsThatTheDltFollows) {
+  const CameraRig rig = ringRig(10);
+  const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<double> dlt_errors, robust_errors, clean_errors;
+  double max_outlier_weight = 0.0, min_inlier_weight = 1.0;
+  for (const Eigen::Vector3d& truth : randomPoints(100, 5)) {
+    std::vector<Eigen::Vector3d> raw = observe(rig, truth, 0.9);
+    for (Eigen::Vector3d& o : raw) o.head<2>() += Eigen::Vector2d(noise(rng), noise(rng));
+    raw[2].head<2>() += Eigen::Vector2d(180.0, -120.0);  // two views detect something else, confidently
+    raw[7].head<2>() += Eigen::Vector2d(-150.0, 90.0);
+    const std::vector<ViewObservation> observations = undistortAll(rig, raw);
+    std::vector<ViewObservation> inliers_only = observations;
+    inliers_only[2].weight = inliers_only[7].weight = 0.0;
+    clean_errors.push_back((triangulateDlt(projections, inliers_only).point_in_world - truth).norm());
+    const TriangulatedPoint dlt = triangulateDlt(projections, observations);
+    std::vector<double> weights;
+    const TriangulatedPoint robust = triangulateRobust(projections, observations, {}, &weights);
+    ASSERT_TRUE(dlt.ok() && robust.ok());
+    dlt_errors.push_back((dlt.point_in_world - truth).norm());
+    robust_errors.push_back((robust.point_in_world - truth).norm());
+    max_outlier_weight = std::max({max_outlier_weight, weights[2], weights[7]});
+    for (int c : {0, 1, 3, 4, 5, 6, 8, 9}) min_inlier_weight = std::min(min_inlier_weight, weights[c]);
+  }
+  const auto median = [](std::vector<double> values) {
+    std::sort(values.begin(), values.end());
+    return values[values.size() / 2];
+  };
+  const double dlt_median = median(dlt_errors), robust_median = median(robust_errors);
+  const double clean_median = median(clean_errors);  // the DLT told which views are wrong: the noise floor
+  EXPECT_GT(dlt_median, 10.0 * clean_median);      // the DLT is pulled by centimetres
+  EXPECT_LT(robust_median, 1.5 * clean_median);    // the robust one stays near the noise floor
+  EXPECT_LT(max_outlier_weight, 0.05);
+  EXPECT_GT(min_inlier_weight, 0.9);
+  RecordProperty("clean_dlt_median_error_mm", std::to_string(1e3 * clean_median));
+  RecordProperty("dlt_median_error_mm", std::to_string(1e3 * dlt_median));
+  RecordProperty("robust_median_error_mm", std::to_string(1e3 * robust_median));
+  std::printf("outliers: clean DLT %.3f mm, DLT %.3f mm, robust %.3f mm (medians); outlier weight <= %.4f\n",
+              1e3 * clean_median, 1e3 * dlt_median, 1e3 * robust_median, max_outlier_weight);
+}
+
+TEST(RobustTriangulation, BinarisesConfidenceAndNeedsTwoViews) {
+  const CameraRig rig = ringRig(5);
+  const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+  const Eigen::Vector3d truth(0.2, 0.3, 1.1);
+  std::vector<Eigen::Vector3d> raw = observe(rig, truth);
+  const double confidences[] = {0.95, 0.5, 0.3, 0.7, 0.51};
+  for (int i = 0; i < 5; ++i) raw[i].z() = confidences[i];
+  std::vector<double> weights;
+  const TriangulatedPoint point = triangulateRobust(projections, undistortAll(rig, raw), {}, &weights);
+  ASSERT_TRUE(point.ok());
+  EXPECT_EQ(point.num_views, 3);  // 0.95, 0.7 and 0.51 are above 0.5; 0.5 is not
+  EXPECT_EQ(weights[1], 0.0);
+  EXPECT_EQ(weights[2], 0.0);
+  EXPECT_LT((point.point_in_world - truth).norm(), 1e-9);
+  // The pipeline's final weights are the camera weights (1 here), not confidence x weight ...
+  EXPECT_NEAR(point.confidence, 1.0, 1e-12);
+  // ... the product is an option.
+  RobustOptions product;
+  product.final_weights = RobustFinalWeights::kConfidenceTimesCameraWeight;
+  const TriangulatedPoint weighted = triangulateRobust(projections, undistortAll(rig, raw), product, &weights);
+  EXPECT_NEAR(weights[0], 0.95, 1e-12);
+  EXPECT_NEAR(weighted.confidence, (0.95 * 0.95 + 0.7 * 0.7 + 0.51 * 0.51) / (0.95 + 0.7 + 0.51), 1e-12);
+
+  for (int i = 1; i < 5; ++i) raw[i].z() = 0.4;
+  const TriangulatedPoint one = triangulateRobust(projections, undistortAll(rig, raw), {}, &weights);
+  EXPECT_EQ(one.status, TriangulationStatus::kTooFewViews);
+  EXPECT_TRUE(one.point_in_world.array().isNaN().all());
+  EXPECT_EQ(one.confidence, 0.0);
+  for (double w : weights) EXPECT_EQ(w, 0.0);
+}
+
+TEST(RobustTriangulation, CameraWeightIsTheMedianOfItsPairWeights) {
+  // With three views and one wrong, the pair points are {good, bad_a, bad_b}; check step 5 by hand.
+  const CameraRig rig = ringRig(3);
+  const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+  const Eigen::Vector3d truth(0.0, 0.1, 1.0);
+  std::vector<Eigen::Vector3d> raw = observe(rig, truth);
+  raw[2].head<2>() += Eigen::Vector2d(40.0, 25.0);
+  const std::vector<ViewObservation> observations = undistortAll(rig, raw);
+  std::vector<Eigen::Vector3d> pairs;
+  const std::pair<int, int> pair_cameras[] = {{0, 1}, {0, 2}, {1, 2}};
+  for (const auto& [a, b] : pair_cameras) {
+    const std::vector<ProjectionMatrix> P = {projections[a], projections[b]};
+    std::vector<ViewObservation> o = {observations[a], observations[b]};
+    o[0].weight = o[1].weight = 1.0;
+    pairs.push_back(triangulateDlt(P, o).point_in_world);
+  }
+  const Eigen::Vector3d median = geometricMedian(pairs).point;
+  std::vector<double> pair_weight;
+  for (const Eigen::Vector3d& p : pairs) pair_weight.push_back(std::exp(-(p - median).squaredNorm() / (0.15 * 0.15)));
+  const double expected[] = {0.5 * (pair_weight[0] + pair_weight[1]), 0.5 * (pair_weight[0] + pair_weight[2]),
+                             0.5 * (pair_weight[1] + pair_weight[2])};
+  std::vector<double> weights;
+  const TriangulatedPoint point = triangulateRobust(projections, observations, {}, &weights);
+  ASSERT_TRUE(point.ok());
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(weights[c], expected[c], 1e-9) << c;
+  std::vector<ViewObservation> weighted = observations;
+  for (int c = 0; c < 3; ++c) weighted[c].weight = expected[c];
+  EXPECT_LT((point.point_in_world - triangulateDlt(projections, weighted).point_in_world).norm(), 1e-9);
+}
+
+TEST(RobustTriangulation, SessionOverDetections) {
+  const CameraRig rig = ringRig(6, CameraModelKind::Fisheye);
+  const std::vector<Eigen::Vector3d> truth = randomPoints(3 * 5, 9);
+  // Detections name the cameras in a different order from the rig.
+  std::vector<std::string> cameras = {"cam3", "cam0", "cam5", "cam1", "cam4", "cam2"};
+  mmc::Detections detections(3, cameras, {"a", "b", "c", "d", "e"}, 30.0);
+  for (int f = 0; f < 3; ++f) {
+    for (int c = 0; c < 6; ++c) {
+      for (int k = 0; k < 5; ++k) {
+        Eigen::Vector2d uv;
+        ASSERT_TRUE(rig.camera(cameras[c]).project(truth[f * 5 + k], uv));
+        detections.set(f, c, k, uv.x(), uv.y(), 0.9);
+      }
+    }
+  }
+  for (int c = 1; c < 6; ++c) detections.set(1, c, 2, kNaN, kNaN, 0.0);  // frame 1, keypoint c: one view only
+  for (TriangulationMethod method : {TriangulationMethod::kDlt, TriangulationMethod::kRobust}) {
+    TriangulationOptions options;
+    options.method = method;
+    std::vector<std::pair<int, int>> progress;
+    std::vector<TriangulationStatus> statuses;
+    const mmc::MarkerTrajectories markers = triangulate(
+        rig, detections, options, [&](int done, int total) { progress.emplace_back(done, total); }, &statuses);
+    ASSERT_EQ(markers.frames, 3);
+    EXPECT_EQ(markers.marker_names, detections.keypoint_names);
+    EXPECT_EQ(markers.fps, 30.0);
+    EXPECT_EQ(progress, (std::vector<std::pair<int, int>>{{1, 3}, {2, 3}, {3, 3}}));
+    for (int f = 0; f < 3; ++f) {
+      for (int k = 0; k < 5; ++k) {
+        if (f == 1 && k == 2) {
+          EXPECT_TRUE(markers.point(f, k).array().isNaN().all());
+          EXPECT_EQ(markers.pointConfidence(f, k), 0.0);
+          EXPECT_EQ(statuses[f * 5 + k], TriangulationStatus::kTooFewViews);
+          continue;
+        }
+        EXPECT_LT((markers.point(f, k) - truth[f * 5 + k]).norm(), 1e-9);
+        EXPECT_EQ(statuses[f * 5 + k], TriangulationStatus::kOk);
+        EXPECT_NEAR(markers.pointConfidence(f, k), method == TriangulationMethod::kDlt ? 0.9 : 1.0, 1e-12);
+      }
+    }
+  }
+  mmc::Detections unknown(1, {"cam0", "elsewhere"}, {"a"}, 30.0);
+  try {
+    triangulate(rig, unknown);
+    FAIL() << "expected mmc::Error";
+  } catch (const mmc::Error& error) {
+    EXPECT_NE(std::string(error.what()).find("elsewhere"), std::string::npos) << error.what();
+  }
+}
+
+}  // namespace

@@ -17,6 +17,7 @@
 
 #include <mmc/camera/camera.hpp>
 #include <mmc/core/error.hpp>
+#include <mmc/io/atomic_file.hpp>
 
 #include <toml++/toml.h>
 
@@ -260,33 +261,6 @@ inline toml::table parseTomlFile(const std::filesystem::path& file) {
 #endif
 }
 
-/// Writes `contents` to a temporary file in the folder of `file`, then renames it over `file`, so a failure never
-/// leaves a half-written file. Throws mmc::Error naming the file.
-inline void writeFileAtomically(const std::filesystem::path& file, const std::string& contents) {
-  const std::string where = file.string();
-  std::random_device random;
-  const std::filesystem::path temporary =
-      file.parent_path() / str(".", file.filename().string(), ".tmp-", random(), random());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    check(out.is_open(), where, "cannot write: cannot create the temporary file ", temporary.string());
-    out << contents;
-    out.close();
-    if (out.fail()) {
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      throw Error(where, str("cannot write the temporary file ", temporary.string()));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, file, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(temporary, ignored);
-    throw Error(where, str("cannot write: renaming ", temporary.string(), " failed: ", ec.message()));
-  }
-}
-
 /// A TOML float that reads back to exactly `value`: the shortest round-trip form where std::to_chars has it (as
 /// Python's repr, which Pose2Sim and anipose files use), 17 significant digits otherwise; always with a '.' or an
 /// exponent so that it stays a float. `value` must be finite.
@@ -500,7 +474,7 @@ inline void writeCalibrationToml(const std::filesystem::path& file, const Camera
   } catch (const Error& error) {
     throw Error(file.string(), error.what());
   }
-  detail::writeFileAtomically(file, contents);
+  writeFileAtomically(file, contents);
 }
 
 }  // namespace mmc::io

@@ -30,6 +30,7 @@ endif()
 # --- dependencies of the header targets -------------------------------------------------------------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tomlplusplus QUIET)
+find_package(nlohmann_json 3 CONFIG QUIET)
 find_package(urdfdom QUIET)
 find_package(tinyxml2 QUIET)
 find_package(console_bridge QUIET)
@@ -52,6 +53,15 @@ if(TARGET tomlplusplus::tomlplusplus)
   set_target_properties(mmc_toml PROPERTIES EXPORT_NAME toml)
   target_link_libraries(mmc_toml INTERFACE mmc tomlplusplus::tomlplusplus)
   list(APPEND MMC_EXPORTED_TARGETS mmc_toml)
+endif()
+
+# --- mmc::json: OpenPose JSON keypoint files (nlohmann/json) -----------------------------------------
+if(TARGET nlohmann_json::nlohmann_json)
+  add_library(mmc_json INTERFACE)
+  add_library(mmc::json ALIAS mmc_json)
+  set_target_properties(mmc_json PROPERTIES EXPORT_NAME json)
+  target_link_libraries(mmc_json INTERFACE mmc nlohmann_json::nlohmann_json)
+  list(APPEND MMC_EXPORTED_TARGETS mmc_json)
 endif()
 
 # --- mmc::urdf: the URDF loader (urdfdom) ------------------------------------------------------------
@@ -93,6 +103,7 @@ if(MMC_INSTALL)
   install(TARGETS ${MMC_EXPORTED_TARGETS} EXPORT mmcTargets)
   install(EXPORT mmcTargets NAMESPACE mmc:: DESTINATION ${CMAKE_INSTALL_DATADIR}/mmc/cmake)
   set(MMC_HAVE_TOML ${tomlplusplus_FOUND})
+  set(MMC_HAVE_JSON ${nlohmann_json_FOUND})
   set(MMC_HAVE_URDF ${urdfdom_FOUND})
   set(MMC_HAVE_CERES ${Ceres_FOUND})
   configure_package_config_file(cmake/mmcConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/mmcConfig.cmake

@@ -10,12 +10,13 @@ set(MMC_CORE_TEST_SOURCES
   io/test_urdf.cpp
   kinematics/test_full_body_model.cpp
   triangulation/test_triangulation.cpp
+  io/test_openpose_json.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp)
   set(MMC_TOOL_TEST_LIBS mmc_tool_commands)  # defined in tools/, added after tests/
 endif()
-mmc_add_test(mmc_tests SOURCES ${MMC_CORE_TEST_SOURCES} LIBS mmc::toml mmc::urdf mmc::ceres ${MMC_TOOL_TEST_LIBS})
+mmc_add_test(mmc_tests SOURCES ${MMC_CORE_TEST_SOURCES} LIBS mmc::toml mmc::json mmc::urdf mmc::ceres ${MMC_TOOL_TEST_LIBS})
 
 find_package(OpenCV QUIET COMPONENTS core calib3d)
 if(OpenCV_FOUND)

@@ -35,6 +35,7 @@ find_package(urdfdom QUIET)
 find_package(tinyxml2 QUIET)
 find_package(console_bridge QUIET)
 find_package(Ceres QUIET)
+find_package(OpenCV QUIET COMPONENTS core imgproc calib3d aruco imgcodecs videoio)
 
 # --- mmc::mmc: the math core (Eigen only) and the io that needs only toml++ --------------------------
 add_library(mmc INTERFACE)
@@ -83,6 +84,15 @@ if(Ceres_FOUND)
   list(APPEND MMC_EXPORTED_TARGETS mmc_ceres)
 endif()
 
+# --- mmc::opencv: board detection, images and videos, intrinsic calibration (OpenCV) ---------------------
+if(OpenCV_FOUND)
+  add_library(mmc_opencv INTERFACE)
+  add_library(mmc::opencv ALIAS mmc_opencv)
+  set_target_properties(mmc_opencv PROPERTIES EXPORT_NAME opencv)
+  target_link_libraries(mmc_opencv INTERFACE mmc ${OpenCV_LIBS})
+  list(APPEND MMC_EXPORTED_TARGETS mmc_opencv)
+endif()
+
 include(cmake/mmcTesting.cmake)
 
 if(MMC_BUILD_TESTS)
@@ -106,6 +116,7 @@ if(MMC_INSTALL)
   set(MMC_HAVE_JSON ${nlohmann_json_FOUND})
   set(MMC_HAVE_URDF ${urdfdom_FOUND})
   set(MMC_HAVE_CERES ${Ceres_FOUND})
+  set(MMC_HAVE_OPENCV ${OpenCV_FOUND})
   configure_package_config_file(cmake/mmcConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/mmcConfig.cmake
     INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/mmc/cmake)
   write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/mmcConfigVersion.cmake

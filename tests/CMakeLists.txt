@@ -23,9 +23,10 @@ if(OpenCV_FOUND)
   set(MMC_OPENCV_TEST_SOURCES
     camera/test_camera_models.cpp
     io/test_calibration_toml.cpp
+    calibration/test_calibration.cpp
   )
   if(MMC_OPENCV_TEST_SOURCES)
-    mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres ${OpenCV_LIBS})
+    mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres mmc::opencv ${OpenCV_LIBS})
   endif()
 endif()
 

@@ -1,0 +1,426 @@
+// Calibration: chessboard intrinsics on OpenCV's sample images, ChArUco detection on a rendered and warped board,
+// extrinsic bundle adjustment on caliscope's ChArUco observations and on a synthetic rig, and bad input.
+#include <mmc/calibration/board.hpp>
+#include <mmc/calibration/extrinsics.hpp>
+#include <mmc/costs/reprojection.hpp>
+#include <mmc/io/calibration_toml.hpp>
+#include <mmc/opencv/boards.hpp>
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+using mmc::Camera;
+using mmc::CameraRig;
+using mmc::calibration::BoardDetection;
+using mmc::calibration::BoardView;
+
+const std::string kData = std::string(MMC_SOURCE_DIR) + "/../shared/data/";
+const std::string kCaliscope = kData + "caliscope-charuco/tests/sessions/post_optimization/";
+constexpr double kDegrees = 180.0 / 3.14159265358979323846;
+
+double angleBetween(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return Eigen::AngleAxisd(a.transpose() * b).angle() * kDegrees;
+}
+
+// --- the reprojection functors --------------------------------------------------------------------------------------
+
+TEST(CalibrationReprojection, BoardFunctorMatchesCameraProjection) {
+  const Camera camera("c", 1280, 720, mmc::CameraModelKind::BrownConrady, {900.0, 905.0, 640.0, 360.0},
+                      {-0.2, 0.05, 0.001, -0.002, 0.01}, mmc::rotationFromRodrigues(Eigen::Vector3d(0.1, -0.2, 0.05)),
+                      Eigen::Vector3d(0.1, 0.2, 1.5));
+  Eigen::Isometry3d world_from_board = Eigen::Isometry3d::Identity();
+  world_from_board.linear() = mmc::rotationFromRodrigues(Eigen::Vector3d(0.3, 0.1, -0.2));
+  world_from_board.translation() = Eigen::Vector3d(-0.1, 0.05, 0.2);
+  const Eigen::Vector3d point_in_board(0.054, 0.108, 0.0);
+  Eigen::Vector2d uv;
+  ASSERT_TRUE(camera.project(Eigen::Vector3d(world_from_board * point_in_board), uv));
+  const auto camera_block = mmc::costs::poseBlockFromIsometry(camera.cameraFromWorld());
+  const auto board_block = mmc::costs::poseBlockFromIsometry(world_from_board);
+  const std::vector<double> intrinsics = camera.parameters();
+  const Eigen::Vector2d observed = uv + Eigen::Vector2d(0.5, -0.25);
+  const mmc::costs::BoardReprojectionError<mmc::BrownConrady> functor(observed, point_in_board, 2.0);
+  double residuals[2];
+  ASSERT_TRUE(functor(camera_block.data(), intrinsics.data(), board_block.data(), residuals));
+  EXPECT_NEAR(residuals[0], -1.0, 1e-9);
+  EXPECT_NEAR(residuals[1], 0.5, 1e-9);
+  EXPECT_THROW(mmc::costs::BoardReprojectionError<mmc::BrownConrady>(Eigen::Vector2d(NAN, 0.0), point_in_board),
+               mmc::Error);
+}
+
+// --- (a) OpenCV's chessboard sample: intrinsics
+// -----------------------------------------------------------------------
+
+/// The 13 chessboard detections of left01..14.jpg (no 10), with cornerSubPix's half window `half_window` (0: auto).
+std::vector<BoardDetection> detectOpenCvSample(int half_window) {
+  const mmc::opencv::BoardSpec spec = mmc::opencv::BoardSpec::chessboard(9, 6, 0.025);
+  std::vector<BoardDetection> views;
+  for (int i = 1; i <= 14; ++i) {
+    if (i == 10) continue;
+    char name[32];
+    std::snprintf(name, sizeof(name), "left%02d.jpg", i);
+    const cv::Mat image = cv::imread(kData + "opencv-chessboard/opencv-doc_4.6.0+dfsg-12/examples/data/" + name);
+    EXPECT_FALSE(image.empty()) << name;
+    EXPECT_EQ(image.cols, 640);
+    EXPECT_EQ(image.rows, 480);
+    const auto detection = mmc::opencv::detectChessboard(image, spec, half_window);
+    EXPECT_TRUE(detection) << name;
+    if (!detection) continue;
+    EXPECT_EQ(detection->size(), 54u);
+    views.push_back(*detection);
+  }
+  return views;
+}
+
+TEST(CalibrationChessboard, OpenCvSampleIntrinsics) {
+  const std::vector<BoardDetection> views = detectOpenCvSample(0);
+  ASSERT_EQ(views.size(), 13u);
+  const int width = 640, height = 480;
+  mmc::opencv::IntrinsicsOptions options;
+  options.camera_name = "left";
+  options.fix_aspect_ratio = true;
+  const mmc::opencv::IntrinsicsResult result = mmc::opencv::calibrateIntrinsics(views, width, height, options);
+  const mmc::CameraIntrinsics& k = result.camera.intrinsics();
+  std::printf("  chessboard: fx %.3f fy %.3f cx %.3f cy %.3f, RMS %.4f px (OpenCV %.4f), views %zu\n", k.fx, k.fy, k.cx,
+              k.cy, result.rms_px, result.opencv_rms_px, result.view_rms_px.size());
+  EXPECT_NEAR(k.fx, 535.9157, 0.005 * 535.9157);
+  EXPECT_DOUBLE_EQ(k.fx, k.fy);
+  EXPECT_LE(result.rms_px, 0.45);
+  EXPECT_NEAR(result.rms_px, result.opencv_rms_px, 1e-4);  // mmc's camera model reproduces OpenCV's error
+  EXPECT_EQ(result.view_rms_px.size(), 13u);
+  EXPECT_EQ(result.camera.kind(), mmc::CameraModelKind::BrownConrady);
+
+  for (double rms : result.view_rms_px) EXPECT_LE(rms, 0.3);
+
+  // With the fixed 11 px half window of OpenCV's calibration sample, its reference comes back (fx 535.92, RMS 0.393;
+  // its left02 corners are spoilt by the window: per-view 1.2 px).
+  const mmc::opencv::IntrinsicsResult sample =
+      mmc::opencv::calibrateIntrinsics(detectOpenCvSample(11), width, height, options);
+  std::printf("  chessboard, OpenCV sample window: fx %.3f, RMS %.4f px, left02 %.3f px\n",
+              sample.camera.intrinsics().fx, sample.rms_px, sample.view_rms_px[1]);
+  EXPECT_NEAR(sample.camera.intrinsics().fx, 535.9157, 0.001 * 535.9157);
+  EXPECT_NEAR(sample.rms_px, 0.3926, 0.03);
+
+  options.k1_only = true;
+  const mmc::opencv::IntrinsicsResult k1 = mmc::opencv::calibrateIntrinsics(views, width, height, options);
+  EXPECT_EQ(k1.camera.kind(), mmc::CameraModelKind::BrownConradyK1);
+  EXPECT_NEAR(k1.rms_px, k1.opencv_rms_px, 1e-4);
+  EXPECT_GE(k1.rms_px, result.rms_px - 1e-9);
+}
+
+// --- (c) ChArUco detection on a rendered board warped by a known homography -----------------------------------------
+
+TEST(CalibrationCharuco, DetectionOnWarpedRenderedBoard) {
+  const mmc::opencv::BoardSpec spec = mmc::opencv::BoardSpec::charuco(5, 7, 0.04, 0.03, "DICT_4X4_50");
+  const cv::Ptr<cv::aruco::CharucoBoard> board = mmc::opencv::makeCharucoBoard(spec);
+  const int square_px = 100, margin_px = 50;
+  cv::Mat rendered;
+  board->draw(cv::Size(5 * square_px + 2 * margin_px, 7 * square_px + 2 * margin_px), rendered, margin_px, 1);
+  // CharucoBoard::draw fills whole pixels: square (i, j) covers columns margin + i S .. margin + (i + 1) S - 1, so the
+  // board point (x, y) lies at pixel centre coordinates margin + x / square * S - 0.5 (y likewise, rows downward).
+  const cv::Matx33d H(0.9, 0.15, 120.0, -0.1, 0.8, 60.0, 0.0002, 0.0003, 1.0);
+  cv::Mat warped;
+  cv::warpPerspective(rendered, warped, cv::Mat(H), cv::Size(1000, 900), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                      cv::Scalar(255));
+  const auto detection = mmc::opencv::detectCharuco(warped, spec);
+  ASSERT_TRUE(detection);
+  EXPECT_EQ(detection->size(), 24u);  // (5 - 1) x (7 - 1) inner corners
+  const std::vector<Eigen::Vector3d> points = mmc::opencv::boardPoints(spec);
+  double max_error = 0.0;
+  for (std::size_t i = 0; i < detection->size(); ++i) {
+    const int id = detection->point_ids[i];
+    ASSERT_GE(id, 0);
+    ASSERT_LT(id, 24);
+    EXPECT_LE((detection->points_in_board[i] - points[id]).norm(), 1e-9)
+        << id << ": " << detection->points_in_board[i].transpose() << " vs " << points[id].transpose();
+    const Eigen::Vector3d& p = points[id];
+    const cv::Vec3d q = H * cv::Vec3d(margin_px + p.x() / spec.square * square_px - 0.5,
+                                      margin_px + p.y() / spec.square * square_px - 0.5, 1.0);
+    const Eigen::Vector2d truth(q[0] / q[2], q[1] / q[2]);
+    max_error = std::max(max_error, (detection->pixels[i] - truth).norm());
+  }
+  std::printf("  ChArUco: %zu corners, max error %.3f px\n", detection->size(), max_error);
+  EXPECT_LE(max_error, 0.5);
+
+  // Blank image: no board.
+  EXPECT_FALSE(mmc::opencv::detectCharuco(cv::Mat(480, 640, CV_8UC3, cv::Scalar(255, 255, 255)), spec));
+}
+
+// --- (b) caliscope's ChArUco observations: extrinsic bundle adjustment
+// ------------------------------------------------
+
+TEST(CalibrationExtrinsics, CaliscopeCharucoRecoversCameraArray) {
+  const CameraRig reference = mmc::io::readCaliscopeCameraArray(kCaliscope + "camera_array.toml");
+  ASSERT_EQ(reference.size(), 4u);
+  const std::vector<BoardView> views =
+      mmc::calibration::readBoardViewsCsv(kCaliscope + "calibration/extrinsic/CHARUCO/xy_CHARUCO.csv");
+  std::size_t points = 0;
+  for (const BoardView& view : views) points += view.board.size();
+  EXPECT_EQ(points, 2175u);
+  int progress_calls = 0;
+  mmc::calibration::ExtrinsicsOptions options;
+  options.progress = [&](const mmc::calibration::ExtrinsicsProgress&) { ++progress_calls; };
+  const mmc::calibration::ExtrinsicsResult result = mmc::calibration::calibrateExtrinsics(reference, views, options);
+  EXPECT_GT(progress_calls, 0);
+  EXPECT_EQ(result.tree.size(), 3u);
+  std::printf("  caliscope: RMS %.3f px, %d views, %s\n", result.rms_px, result.views_used,
+              result.solver_report.c_str());
+  // caliscope's own adjustment moves free 3D points, ours a rigid board, and the data (a hand-held board, frames
+  // synced to a few ms) leaves ~2 px residuals either way, so the two solutions differ within the data's uncertainty
+  // (caliscope's cameras cost 4 % more under our rigid-board objective). Compared after a similarity alignment:
+  // Umeyama (with scale) of our camera centres onto theirs, then each camera's centre and orientation.
+  Eigen::Matrix<double, 3, Eigen::Dynamic> ours(3, reference.size()), theirs(3, reference.size());
+  for (std::size_t c = 0; c < reference.size(); ++c) {
+    ours.col(c) = result.rig[c].centerInWorld();
+    theirs.col(c) = reference[c].centerInWorld();
+  }
+  const Eigen::Matrix4d theirs_from_ours = Eigen::umeyama(ours, theirs, true);
+  const double scale = theirs_from_ours.topLeftCorner<3, 3>().col(0).norm();
+  const Eigen::Matrix3d rotation = theirs_from_ours.topLeftCorner<3, 3>() / scale;
+  std::printf("  caliscope alignment scale %.5f\n", scale);
+  EXPECT_NEAR(scale, 1.0, 0.01);  // the board fixes the scale
+  for (std::size_t c = 0; c < reference.size(); ++c) {
+    const Eigen::Vector3d centre = (theirs_from_ours * ours.col(c).homogeneous()).head<3>();
+    const double distance = (centre - theirs.col(c)).norm();
+    const double angle = angleBetween(result.rig[c].rotation() * rotation.transpose(), reference[c].rotation());
+    // For the record: the pose relative to camera 0 (no alignment; the board fixes the scale).
+    const Eigen::Isometry3d expected = reference[c].cameraFromWorld() * reference[0].cameraFromWorld().inverse();
+    const Eigen::Isometry3d actual = result.rig[c].cameraFromWorld() * result.rig[0].cameraFromWorld().inverse();
+    std::printf(
+        "  caliscope cam_%zu: RMS %.3f px (%d points); aligned: %.3f deg, %.2f mm; relative to cam_0: %.3f deg, "
+        "%.2f mm\n",
+        c, result.cameras[c].rms_px, result.cameras[c].points, angle, 1000.0 * distance,
+        angleBetween(expected.rotation(), actual.rotation()),
+        1000.0 * (expected.translation() - actual.translation()).norm());
+    EXPECT_LE(angle, 0.5) << "camera " << c;
+    EXPECT_LE(distance, 0.01) << "camera " << c;
+    EXPECT_LE(angleBetween(expected.rotation(), actual.rotation()), 1.0) << "camera " << c;
+    EXPECT_LE((expected.translation() - actual.translation()).norm(), 0.01) << "camera " << c;
+    EXPECT_LT(result.cameras[c].rms_px, 2.5);
+  }
+  EXPECT_LT(result.rms_px, 2.0);
+}
+
+// --- (d) a synthetic rig --------------------------------------------------------------------------------------------
+
+/// A camera at `centre` looking at `target` (world Z up), camera_from_world.
+Eigen::Isometry3d lookAt(const Eigen::Vector3d& centre, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - centre).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d world_from_camera;
+  world_from_camera << x, y, z;
+  Eigen::Isometry3d camera_from_world = Eigen::Isometry3d::Identity();
+  camera_from_world.linear() = world_from_camera.transpose();
+  camera_from_world.translation() = -world_from_camera.transpose() * centre;
+  return camera_from_world;
+}
+
+struct SyntheticRig {
+  CameraRig rig;
+  std::vector<BoardView> views;
+};
+
+/// Four cameras 2.5 m around a volume near the world origin, a 7 x 9 board (5 cm squares: 6 x 8 inner corners) in
+/// `frames` random poses;
+/// frame 0 lies flat on the floor at the origin, face up (board z pointing down). Pixel noise sigma = noise_px.
+SyntheticRig makeSyntheticRig(int frames, double noise_px, unsigned seed) {
+  SyntheticRig synthetic;
+  const Eigen::Vector3d target(0.0, 0.0, 0.6);
+  const std::vector<Eigen::Vector3d> centres = {{2.5, 0.0, 2.0}, {0.0, 2.5, 1.8}, {-2.5, 0.2, 2.2}, {0.3, -2.5, 1.5}};
+  for (std::size_t c = 0; c < centres.size(); ++c) {
+    const Eigen::Isometry3d camera_from_world = lookAt(centres[c], target);
+    synthetic.rig.add(Camera("cam_" + std::to_string(c), 1920, 1080, mmc::CameraModelKind::BrownConrady,
+                             {1400.0 + 50.0 * c, 1400.0 + 50.0 * c, 960.0 + 5.0 * c, 540.0 - 4.0 * c},
+                             {-0.12, 0.05, 0.0005, -0.0003, 0.0}, camera_from_world.rotation(),
+                             camera_from_world.translation()));
+  }
+  std::mt19937 random(seed);
+  std::normal_distribution<double> noise(0.0, noise_px);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::vector<Eigen::Vector3d> board_points;
+  for (int r = 0; r < 8; ++r)
+    for (int c = 0; c < 6; ++c) board_points.emplace_back(0.05 * (c + 1), 0.05 * (r + 1), 0.0);
+  for (int f = 0; f < frames; ++f) {
+    Eigen::Isometry3d world_from_board = Eigen::Isometry3d::Identity();
+    if (f == 0) {
+      world_from_board.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();  // face up: board z down
+    } else {
+      // Face up-ish, tilted up to ~50 degrees, turned about Z; the board's z away from the cameras' side (down).
+      const Eigen::Matrix3d R = (Eigen::AngleAxisd(3.14159 * uniform(random), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(0.9 * uniform(random), Eigen::Vector3d::UnitX()) *
+                                 Eigen::AngleAxisd(0.9 * uniform(random), Eigen::Vector3d::UnitY()))
+                                    .toRotationMatrix();
+      world_from_board.linear() = R * Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+      world_from_board.translation() =
+          Eigen::Vector3d(0.6 * uniform(random), 0.6 * uniform(random), 0.6 + 0.4 * uniform(random));
+    }
+    for (std::size_t c = 0; c < synthetic.rig.size(); ++c) {
+      const Camera& camera = synthetic.rig[c];
+      // Only the cameras on the printed side see the board (the board's -z side).
+      const Eigen::Vector3d normal_up = -world_from_board.linear().col(2);
+      if (normal_up.dot(camera.centerInWorld() - world_from_board.translation()) <= 0.2) continue;
+      BoardView view;
+      view.camera = static_cast<int>(c);
+      view.frame = f;
+      for (std::size_t i = 0; i < board_points.size(); ++i) {
+        Eigen::Vector2d uv;
+        if (!camera.project(Eigen::Vector3d(world_from_board * board_points[i]), uv)) continue;
+        if (uv.x() < 0 || uv.y() < 0 || uv.x() > camera.width() - 1 || uv.y() > camera.height() - 1) continue;
+        view.board.point_ids.push_back(static_cast<int>(i));
+        view.board.points_in_board.push_back(board_points[i]);
+        view.board.pixels.push_back(uv + Eigen::Vector2d(noise(random), noise(random)));
+      }
+      if (!view.board.empty()) synthetic.views.push_back(view);
+    }
+  }
+  return synthetic;
+}
+
+TEST(CalibrationExtrinsics, SyntheticRigRecoversPoses) {
+  const SyntheticRig synthetic = makeSyntheticRig(80, 0.3, 7);
+  // The input rig: right intrinsics, wrong (identity) extrinsics: they must not be used.
+  std::vector<Camera> cameras;
+  for (const Camera& c : synthetic.rig)
+    cameras.emplace_back(c.name(), c.width(), c.height(), c.kind(), c.intrinsics(), c.distortion(),
+                         Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  const CameraRig input(cameras);
+  mmc::calibration::ExtrinsicsOptions options;
+  options.floor_frame = 0;
+  const auto result = mmc::calibration::calibrateExtrinsics(input, synthetic.views, options);
+  std::printf("  synthetic: RMS %.3f px over %d views\n", result.rms_px, result.views_used);
+  EXPECT_NEAR(result.rms_px, 0.3 * std::sqrt(2.0), 0.1);
+  for (std::size_t c = 0; c < input.size(); ++c) {
+    // Gauge-free: camera c relative to camera 0.
+    const Eigen::Isometry3d expected =
+        synthetic.rig[c].cameraFromWorld() * synthetic.rig[0].cameraFromWorld().inverse();
+    const Eigen::Isometry3d actual = result.rig[c].cameraFromWorld() * result.rig[0].cameraFromWorld().inverse();
+    const double angle = angleBetween(expected.rotation(), actual.rotation());
+    const double distance = (expected.translation() - actual.translation()).norm();
+    // The world: frame 0's board on the floor is the true world, known as well as one board pose is.
+    const double world_angle = angleBetween(result.rig[c].rotation(), synthetic.rig[c].rotation());
+    const double world_distance = (result.rig[c].centerInWorld() - synthetic.rig[c].centerInWorld()).norm();
+    std::printf(
+        "  synthetic cam_%zu: RMS %.3f px; relative to cam_0: %.4f deg, %.3f mm; in the floor world: %.4f deg, "
+        "%.2f mm\n",
+        c, result.cameras[c].rms_px, angle, 1000.0 * distance, world_angle, 1000.0 * world_distance);
+    EXPECT_LE(angle, 0.1);
+    EXPECT_LE(distance, 0.001);
+    EXPECT_LE(world_angle, 0.3);
+    EXPECT_LE(world_distance, 0.02);
+  }
+  // Without a floor frame the world is camera 0.
+  const auto camera0 = mmc::calibration::calibrateExtrinsics(input, synthetic.views);
+  EXPECT_LE(angleBetween(camera0.rig[0].rotation(), Eigen::Matrix3d::Identity()), 1e-9);
+  EXPECT_LE(camera0.rig[0].translation().norm(), 1e-9);
+
+  // With intrinsics refinement from a perturbed start, the poses still come back.
+  std::vector<Camera> perturbed;
+  for (const Camera& c : synthetic.rig) {
+    mmc::CameraIntrinsics k = c.intrinsics();
+    k.fx *= 1.01;
+    k.fy *= 1.01;
+    perturbed.emplace_back(c.name(), c.width(), c.height(), c.kind(), k, c.distortion(), Eigen::Matrix3d::Identity(),
+                           Eigen::Vector3d::Zero());
+  }
+  options.refine_intrinsics = true;
+  const auto refined = mmc::calibration::calibrateExtrinsics(CameraRig(perturbed), synthetic.views, options);
+  for (std::size_t c = 0; c < input.size(); ++c) {
+    EXPECT_NEAR(refined.rig[c].intrinsics().fx, synthetic.rig[c].intrinsics().fx, 0.005 * 1400.0);
+    EXPECT_LE(angleBetween(refined.rig[c].rotation(), synthetic.rig[c].rotation()), 0.2);
+  }
+}
+
+TEST(CalibrationExtrinsics, BoardPoseWithoutOpenCv) {
+  const SyntheticRig synthetic = makeSyntheticRig(10, 0.0, 3);
+  for (const BoardView& view : synthetic.views) {
+    const Camera& camera = synthetic.rig[view.camera];
+    double rms = -1.0;
+    const auto pose = mmc::calibration::estimateBoardPose(camera, view.board, {}, &rms);
+    if (view.board.size() < 4) continue;
+    ASSERT_TRUE(pose);
+    EXPECT_LE(rms, 1e-6);
+  }
+}
+
+// --- (e) bad input --------------------------------------------------------------------------------------------------
+
+TEST(CalibrationBadInput, NoBoardInAnyImage) {
+  const mmc::opencv::BoardSpec spec = mmc::opencv::BoardSpec::chessboard(6, 9, 0.03);
+  const cv::Mat image = cv::imread(kData + "caliscope-charuco/tests/sessions/chessboard_intrinsic/cam_0_frame_000.jpg");
+  ASSERT_FALSE(image.empty());
+  EXPECT_FALSE(mmc::opencv::detectChessboard(image, spec));
+  EXPECT_THROW(mmc::opencv::calibrateIntrinsics({}, image.cols, image.rows), mmc::Error);
+  EXPECT_THROW(mmc::opencv::listImageSources(kData + "no-such-folder/*.png"), mmc::Error);
+  EXPECT_THROW(mmc::opencv::boardPoints(mmc::opencv::BoardSpec::charuco(4, 5, 0.05, 0.06)),
+               mmc::Error);  // the marker larger than the square
+  EXPECT_THROW(mmc::opencv::dictionaryFromName("DICT_9X9_1"), mmc::Error);
+}
+
+TEST(CalibrationBadInput, ExtrinsicsNeedTwoConnectedCameras) {
+  const SyntheticRig synthetic = makeSyntheticRig(20, 0.3, 11);
+  // One camera only.
+  std::vector<BoardView> views0;
+  for (const BoardView& v : synthetic.views)
+    if (v.camera == 0) views0.push_back(v);
+  EXPECT_THROW(mmc::calibration::calibrateExtrinsics(CameraRig({synthetic.rig[0]}), views0), mmc::Error);
+  // No views at all.
+  EXPECT_THROW(mmc::calibration::calibrateExtrinsics(synthetic.rig, {}), mmc::Error);
+  // A camera that never saw the board.
+  std::vector<BoardView> without3;
+  for (const BoardView& v : synthetic.views)
+    if (v.camera != 3) without3.push_back(v);
+  EXPECT_THROW(mmc::calibration::calibrateExtrinsics(synthetic.rig, without3), mmc::Error);
+  // Two groups that never share a frame: cameras 0, 1 see even frames, cameras 2, 3 odd frames.
+  std::vector<BoardView> split;
+  for (const BoardView& v : synthetic.views)
+    if ((v.camera < 2) == (v.frame % 2 == 0)) split.push_back(v);
+  try {
+    mmc::calibration::calibrateExtrinsics(synthetic.rig, split);
+    ADD_FAILURE() << "expected mmc::Error";
+  } catch (const mmc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("connected"), std::string::npos) << e.what();
+  }
+  // A view naming a camera outside the rig, and malformed detections.
+  std::vector<BoardView> bad = synthetic.views;
+  bad.front().camera = 7;
+  EXPECT_THROW(mmc::calibration::calibrateExtrinsics(synthetic.rig, bad), mmc::Error);
+  bad = synthetic.views;
+  bad.front().board.pixels.pop_back();
+  EXPECT_THROW(mmc::calibration::calibrateExtrinsics(synthetic.rig, bad), mmc::Error);
+}
+
+TEST(CalibrationBadInput, BoardViewsCsv) {
+  const std::string file = ::testing::TempDir() + "mmc_board_views.csv";
+  const SyntheticRig synthetic = makeSyntheticRig(3, 0.3, 5);
+  {
+    std::ofstream out(file);
+    out << mmc::calibration::boardViewsCsvString(synthetic.views);
+  }
+  const std::vector<BoardView> read = mmc::calibration::readBoardViewsCsv(file);
+  ASSERT_EQ(read.size(), synthetic.views.size());
+  EXPECT_EQ(read[0].board.pixels, synthetic.views[0].board.pixels);
+  {
+    std::ofstream out(file);
+    out << "sync_index,cam_id,keypoint_id,img_loc_x,img_loc_y,obj_loc_x,obj_loc_y\n0,0,1,10.5,abc,0.1,0.2\n";
+  }
+  try {
+    mmc::calibration::readBoardViewsCsv(file);
+    ADD_FAILURE() << "expected mmc::Error";
+  } catch (const mmc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("img_loc_y"), std::string::npos) << e.what();
+  }
+  std::remove(file.c_str());
+}
+
+}  // namespace

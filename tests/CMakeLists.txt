@@ -11,6 +11,7 @@ set(MMC_CORE_TEST_SOURCES
   kinematics/test_full_body_model.cpp
   triangulation/test_triangulation.cpp
   io/test_openpose_json.cpp
+  io/test_npy.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp)

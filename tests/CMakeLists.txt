@@ -12,6 +12,7 @@ set(MMC_CORE_TEST_SOURCES
   triangulation/test_triangulation.cpp
   io/test_openpose_json.cpp
   io/test_npy.cpp
+  io/test_trc.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp)

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <string>
 
 namespace {
@@ -14,7 +15,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string writeTemp(const std::string& name, const std::string& text) {
-  const fs::path dir = fs::temp_directory_path() / "mmc_test_urdf";
+  static const std::string unique = std::to_string(std::random_device{}());
+  const fs::path dir = fs::temp_directory_path() / ("mmc_test_urdf_" + unique);
   fs::create_directories(dir);
   const fs::path path = dir / name;
   std::ofstream(path) << text;
@@ -107,6 +109,73 @@ TEST(Urdf, FloatingPrismaticContinuousAndFixed) {
   // Floating: translate then rotate Rz(pi/2); the prismatic axis is normalised (0 0 2 -> z).
   EXPECT_LT((data.world_from_body[2].t - Eigen::Vector3d(0.1, 0.2, 0.55)).norm(), 1e-15);
   EXPECT_LT((data.world_from_body[3].t - Eigen::Vector3d(0.1 - 0.1, 0.2, 0.55)).norm(), 1e-15);
+  // The floating rotation is body-fixed X, then Y, then Z: R = Rx(a) Ry(b) Rz(c).
+  q << 0.1, 0.2, 0.3, 0.4, -0.7, 1.1, 0.0, 0.0;
+  mmc::kinematics::forwardKinematics(model, data, q.data());
+  using mmc::kinematics::axisAngleRotation;
+  const Eigen::Matrix3d R = axisAngleRotation<double>(Eigen::Vector3d::UnitX(), 0.4) *
+                            axisAngleRotation<double>(Eigen::Vector3d::UnitY(), -0.7) *
+                            axisAngleRotation<double>(Eigen::Vector3d::UnitZ(), 1.1);
+  EXPECT_LT((data.world_from_body[1].R - R).norm(), 1e-15);
+  EXPECT_LT((data.world_from_body[1].t - Eigen::Vector3d(0.1, 0.2, 0.3)).norm(), 1e-15);
+}
+
+TEST(Urdf, ChildrenInFileOrderAndRootWithMassIsScaled) {
+  // urdfdom keeps children sorted by joint name; mmc keeps the file's order (zz before aa here).
+  const std::string path = writeTemp("order.urdf", robot(R"(
+  <link name="base"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <link name="first"/><link name="second"/>
+  <joint name="zz" type="revolute"><parent link="base"/><child link="first"/><origin xyz="0.5 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="aa" type="revolute"><parent link="base"/><child link="second"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+)"));
+  const auto model = mmc::io::loadUrdf(path);
+  EXPECT_EQ(model.coordinate(0).name, "zz");
+  EXPECT_EQ(model.coordinate(1).name, "aa");
+  EXPECT_EQ(model.bodyName(1), "first");
+  ASSERT_EQ(model.numScaleGroups(), 1);
+  EXPECT_EQ(model.scaleGroup(0), 0);  // the root has mass: it is scaled, and so are its child joint placements
+  const Eigen::Vector2d q(0.0, 0.0);
+  const Eigen::Vector3d s(2.0, 1.0, 1.0);
+  mmc::kinematics::Data<double> data(model);
+  mmc::kinematics::forwardKinematics(model, data, q.data(), s.data());
+  EXPECT_NEAR(data.world_from_body[1].t.x(), 1.0, 1e-15);
+}
+
+TEST(Urdf, NonFiniteNumbersNameTheJointAndLine) {
+  const std::string origin = writeTemp("nan_origin.urdf", robot(std::string(kLinks) + R"(
+  <joint name="a" type="fixed"><parent link="base"/><child link="arm"/><origin xyz="0 nan 0"/></joint>
+  <joint name="b" type="fixed"><parent link="arm"/><child link="hand"/></joint>
+)"));
+  expectError(origin, {"nan_origin.urdf", "joint 'a' (line", "xyz", "'nan' is not a finite number"});
+  const std::string axis = writeTemp("short_axis.urdf", robot(std::string(kLinks) + R"(
+  <joint name="a" type="fixed"><parent link="base"/><child link="arm"/></joint>
+  <joint name="b" type="revolute"><parent link="arm"/><child link="hand"/><axis xyz="1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+)"));
+  expectError(axis, {"short_axis.urdf", "joint 'b'", "expected 3 numbers, got 2"});
+  const std::string limit = writeTemp("inf_limit.urdf", robot(std::string(kLinks) + R"(
+  <joint name="a" type="fixed"><parent link="base"/><child link="arm"/></joint>
+  <joint name="b" type="revolute"><parent link="arm"/><child link="hand"/><axis xyz="1 0 0"/>
+    <limit lower="-inf" upper="1" effort="1" velocity="1"/></joint>
+)"));
+  expectError(limit, {"inf_limit.urdf", "joint 'b'", "lower", "not a finite number"});
+  const std::string no_lower = writeTemp("no_lower.urdf", robot(std::string(kLinks) + R"(
+  <joint name="a" type="fixed"><parent link="base"/><child link="arm"/></joint>
+  <joint name="b" type="prismatic"><parent link="arm"/><child link="hand"/><axis xyz="1 0 0"/>
+    <limit upper="1" effort="1" velocity="1"/></joint>
+)"));
+  expectError(no_lower, {"no_lower.urdf", "joint 'b'", "needs attribute 'lower'"});
+}
+
+TEST(Urdf, MimicOfAFloatingJointIsRejected) {
+  const std::string path = writeTemp("mimic_floating.urdf", robot(std::string(kLinks) + R"(
+  <joint name="free" type="floating"><parent link="base"/><child link="arm"/></joint>
+  <joint name="b" type="revolute"><parent link="arm"/><child link="hand"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="free"/></joint>
+)"));
+  expectError(path, {"mimic_floating.urdf", "joint 'b'", "mimics joint 'free'"});
 }
 
 TEST(Urdf, MissingFile) { expectError("/nonexistent/robot.urdf", {"/nonexistent/robot.urdf", "cannot open"}); }

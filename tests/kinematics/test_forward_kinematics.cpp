@@ -310,6 +310,55 @@ TEST(ForwardKinematics, ScaleAndOffsetJacobiansMatchCentralDifferences) {
   }
 }
 
+TEST(ForwardKinematics, ScaleJacobianMatchesAutodiffAndSplineExtrapolationIsDifferentiated) {
+  // Scales as Jet variables, and coordinates beyond the spline knots (|q| > 3), where the spline extends linearly.
+  const Model<double> m = makeTestModel();
+  const int ns = 3 * m.numScaleGroups();
+  ASSERT_EQ(ns, 12);
+  using Jet = ceres::Jet<double, 12>;
+  const Model<Jet> mj = m.cast<Jet>();
+  std::mt19937 rng(23);
+  for (int trial = 0; trial < 10; ++trial) {
+    Eigen::VectorXd q = randomCoordinates(m, rng) * 3.5;  // up to +-4.2: the spline's linear extension
+    const Eigen::VectorXd s = randomScales(m, rng);
+    Data<double> d(m);
+    computeMarkers(m, d, q.data(), s.data());
+    computeMarkerJacobians(m, d, q.data());
+    std::vector<Jet> qj(q.size()), sj(ns);
+    for (int i = 0; i < q.size(); ++i) qj[i] = Jet(q[i]);
+    for (int i = 0; i < ns; ++i) sj[i] = Jet(s[i], i);
+    Data<Jet> dj(mj);
+    computeMarkers(mj, dj, qj.data(), sj.data());
+    Eigen::Matrix3Xd Js;
+    for (int k = 0; k < m.numMarkers(); ++k) {
+      markerScaleJacobian(m, d, k, Js);
+      for (int r = 0; r < 3; ++r)
+        for (int i = 0; i < ns; ++i) EXPECT_NEAR(Js(r, i), dj.marker_positions(r, k).v[i], 1e-13);
+    }
+    // The q Jacobian in the extrapolated range, against central differences.
+    const double h = 1e-6;
+    for (int c = 9; c < 11; ++c) {  // the custom joint's spline-driven coordinates
+      Eigen::VectorXd qp = q, qm = q;
+      qp[c] += h;
+      qm[c] -= h;
+      const Eigen::Matrix3Xd numeric = (markers(m, qp, s) - markers(m, qm, s)) / (2 * h);
+      for (int k = 0; k < m.numMarkers(); ++k)
+        EXPECT_LT((denseMarkerJacobian(m, d, k).col(c) - numeric.col(k)).norm(), 1e-6);
+    }
+  }
+}
+
+TEST(ForwardKinematics, DataOfAnotherModelIsAnErrorNotACorruption) {
+  Model<double> m = makeTestModel();
+  Data<double> d(m);
+  m.addMarker({"extra", 0, Eigen::Vector3d::Zero(), MarkerKind::Tracking, 1.0});
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(m.numCoordinates());
+  EXPECT_THROW(computeMarkers(m, d, q.data()), Error);
+  Data<double> fresh(m);
+  EXPECT_NO_THROW(computeMarkers(m, fresh, q));
+  EXPECT_THROW(computeMarkers(m, fresh, Eigen::VectorXd(Eigen::VectorXd::Zero(3))), Error);
+}
+
 TEST(ForwardKinematics, FloatAgreesWithDouble) {
   const Model<double> m = makeTestModel();
   const Model<float> mf = m.cast<float>();
@@ -337,6 +386,27 @@ TEST(Model, RejectsBadConstruction) {
   EXPECT_EQ(m.addBody("b", j), 0);
   EXPECT_THROW(m.addBody("b", j), Error);
   EXPECT_THROW(m.addMarker({"m", 2, Eigen::Vector3d::Zero(), MarkerKind::Tracking, 1.0}), Error);
+  EXPECT_THROW(m.addMarker({"m", 0, Eigen::Vector3d(0.0, NAN, 0.0), MarkerKind::Tracking, 1.0}), Error);
+  EXPECT_THROW(m.addMarker({"m", 0, Eigen::Vector3d::Zero(), MarkerKind::Tracking, -1.0}), Error);
+  EXPECT_THROW(m.addCoordinate({"nan_limit", 0.0, NAN, 1.0, false, true}), Error);
+  Transform<double> sheared;
+  sheared.R(0, 1) = 0.5;
+  auto bad = Joint<double>::fixed(sheared);
+  bad.parent = 0;
+  EXPECT_THROW(m.addBody("sheared", bad), Error);
+  Transform<double> nan_placement;
+  nan_placement.t.x() = NAN;
+  bad = Joint<double>::fixed(nan_placement);
+  bad.parent = 0;
+  EXPECT_THROW(m.addBody("nan", bad), Error);
+  // A body belongs to one scale group; a group needs bodies.
+  m.setScaleGroup("g", {0});
+  EXPECT_THROW(m.setScaleGroup("h", {0}), Error);
+  EXPECT_THROW(m.setScaleGroup("empty", {}), Error);
+  // A spline not built by cubicSpline() evaluates to NaN, not to a number.
+  AxisFunction<double> broken;
+  broken.kind = AxisFunction<double>::Kind::CubicSpline;
+  EXPECT_TRUE(std::isnan(broken.evaluate(0.3)));
 }
 
 }  // namespace mmc::kinematics

@@ -111,11 +111,12 @@ TEST(FullBodyModel, CoordinatesMarkersAndGroups) {
 }
 
 TEST(FullBodyModel, OtherMarkerSetsLoad) {
-  for (const char* set : {"halpe26", "body25b", "coco17"}) {
-    const auto model =
-        mmc::io::loadModel(kModelDir + "rajagopal_neck.urdf", kModelDir + "markers_" + std::string(set) + ".toml");
+  // Halpe-26 without eyes and ears (22), BODY_25B without eyes and ears (21), COCO-17 without eyes and ears (13).
+  const std::vector<std::pair<std::string, int>> sets = {{"halpe26", 22}, {"body25b", 21}, {"coco17", 13}};
+  for (const auto& [set, count] : sets) {
+    const auto model = mmc::io::loadModel(kModelDir + "rajagopal_neck.urdf", kModelDir + "markers_" + set + ".toml");
     const mmc::KeypointSet keypoints = mmc::io::readKeypointSet(kRoot + "/models/keypoints/" + set + ".toml");
-    EXPECT_GT(model.numMarkers(), 10) << set;
+    EXPECT_EQ(model.numMarkers(), count) << set;
     for (const auto& marker : model.markers()) EXPECT_GE(keypoints.find(marker.name), 0) << set << " " << marker.name;
   }
 }
@@ -128,6 +129,8 @@ TEST(FullBodyModel, ReproducesExactOpenSimKinematicsWithSidecarCouplings) {
   ASSERT_EQ(ref.markers.size(), 87u);
   const auto model = mmc::io::loadModel(kModelDir + "rajagopal_neck.urdf", kModelDir + "markers_movi87.toml");
   for (int pose = 0; pose < 8; ++pose) EXPECT_LT(maxMarkerDifference(model, ref, pose), 1e-12) << "pose " << pose;
+  // Coordinates come in the URDF's file order (the order of the reference file).
+  for (std::size_t i = 0; i < ref.coordinates.size(); ++i) EXPECT_EQ(model.coordinate(i).name, ref.coordinates[i]);
 }
 
 TEST(FullBodyModel, PlainUrdfMatchesExactWithStraightKneesAndApproximatesBent) {

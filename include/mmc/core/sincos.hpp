@@ -11,7 +11,7 @@ namespace mmc {
 /// sin(x[i]) and cos(x[i]) for i < n. For double this is a branch-free kernel (Cody-Waite reduction by pi/2 with
 /// fdlibm's three-part split of pi/2, then Taylor polynomials to degree 15 / 16 on |r| <= pi/4, truncation error
 /// below 5e-17) that compilers vectorise; it agrees with std::sin / std::cos within 2e-16 absolute for
-/// |x| < 1e5 (tested) and is meant for joint angles. Other scalar types (float, ceres::Jet) call sin and cos.
+/// |x| < 1e5 (tested) and is meant for joint angles; |x| > 1e9 falls back to std::sin / std::cos. Other scalar types (float, ceres::Jet) call sin and cos.
 template <typename S>
 inline void sinCosBatch(const S* x, S* sin_x, S* cos_x, int n) {
   using std::cos;
@@ -73,6 +73,14 @@ MMC_NOINLINE inline void sinCosBatch<double>(const double* __restrict x, double*
     std::memcpy(&sin_x[i], &sv, sizeof(sv));
     std::memcpy(&cos_x[i], &cv, sizeof(cv));
   }
+  // The three-part reduction loses accuracy beyond |x| ~ 1e9: those (never joint angles) go to the standard library.
+  for (int i = 0; i < n; ++i) {
+    if (std::abs(x[i]) > 1e9) {
+      sin_x[i] = std::sin(x[i]);
+      cos_x[i] = std::cos(x[i]);
+    }
+  }
 }
+#undef MMC_NOINLINE
 
 }  // namespace mmc

@@ -22,8 +22,15 @@ inline kinematics::Model<double> loadModel(const std::string& path, const std::s
     const fs::path sidecar = fs::path(path).replace_extension(".toml");
     if (fs::exists(sidecar)) config_path = sidecar.string();
   }
+  ModelConfig config;
+  if (!config_path.empty()) {
+    config = readModelConfig(config_path);
+    if (config_path != path)  // a sidecar found beside the URDF must be about this URDF
+      check(fs::exists(config.urdf_path) && fs::equivalent(config.urdf_path, urdf_path), config_path,
+            "[model] urdf = '", config.urdf_path, "' is not ", urdf_path, " (rename one of them)");
+  }
   kinematics::Model<double> model = loadUrdf(urdf_path);
-  if (!config_path.empty()) applyModelConfig(model, readModelConfig(config_path), config_path);
+  if (!config_path.empty()) applyModelConfig(model, config, config_path);
   if (!marker_set_path.empty()) applyMarkerSet(model, readMarkerSet(marker_set_path), marker_set_path);
   return model;
 }

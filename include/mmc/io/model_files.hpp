@@ -1,5 +1,5 @@
 // The model files of mmc (TOML): marker sets, keypoint sets and the model sidecar (locked coordinates, defaults,
-// scale groups), and loadModel(), which reads a URDF or a sidecar and applies them.
+// scale groups, couplings). load_model.hpp combines them with the URDF loader.
 #pragma once
 
 #include <mmc/core/error.hpp>
@@ -152,14 +152,26 @@ inline MarkerSet readMarkerSet(const std::string& path) {
 }
 
 /// Replaces the model's markers by the set's (in the set's order); an unknown body is an error naming `where`.
+/// The model is unchanged when an error is thrown.
 inline void applyMarkerSet(kinematics::Model<double>& model, const MarkerSet& set, const std::string& where = "") {
-  model.clearMarkers();
+  std::vector<int> bodies;
   for (const MarkerSpec& m : set.markers) {
     const int body = model.findBody(m.body);
     check(body >= 0, where.empty() ? "marker set " + set.name : where, "marker '", m.name, "': body '", m.body,
           "' is not a body of the model");
-    model.addMarker({m.name, body, m.offset, m.kind, m.weight});
+    bodies.push_back(body);
   }
+  kinematics::Model<double> updated = model;
+  updated.clearMarkers();
+  for (std::size_t i = 0; i < set.markers.size(); ++i) {
+    const MarkerSpec& m = set.markers[i];
+    try {
+      updated.addMarker({m.name, bodies[i], m.offset, m.kind, m.weight});
+    } catch (const Error& e) {
+      throw Error(where.empty() ? "marker set " + set.name : where, e.what());
+    }
+  }
+  model = std::move(updated);
 }
 
 /// Reads a keypoint-set file: [keypoint_set] name, keypoints = [...], limbs = [[a, b], ...], left_right = [...].
@@ -260,6 +272,9 @@ inline void applyModelConfig(kinematics::Model<double>& model, const ModelConfig
   for (const auto& [name, value] : config.defaults) {
     const int c = model.findCoordinate(name);
     check(c >= 0, path, "[coordinates.default]: '", name, "' is not a coordinate of the model");
+    const auto& coordinate = model.coordinate(c);
+    check(value >= coordinate.lower && value <= coordinate.upper, path, "[coordinates.default] ", name, " = ", value,
+          ": outside the coordinate's limits [", coordinate.lower, ", ", coordinate.upper, "]");
     model.mutableCoordinate(c).default_value = value;
   }
   if (!config.scale_groups.empty()) {
@@ -274,6 +289,7 @@ inline void applyModelConfig(kinematics::Model<double>& model, const ModelConfig
                                 model.scaleGroupName(model.scaleGroup(b)), "'"));
         indices.push_back(b);
       }
+      check(!indices.empty(), path, "[scale_groups] ", group, ": expected at least one body");
       model.setScaleGroup(group, indices);
     }
   }

@@ -11,7 +11,10 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <algorithm>
+#include <cstdlib>
 #include <map>
+#include <sstream>
 #include <set>
 #include <string>
 #include <vector>
@@ -20,10 +23,32 @@ namespace mmc::io {
 
 namespace detail {
 
+/// Checks that an attribute, when present, holds `count` finite numbers (origin xyz/rpy, axis, limits, mimic).
+inline void checkNumbers(const tinyxml2::XMLElement* element, const char* attribute, int count,
+                         const std::string& path, const std::string& where, bool required = false) {
+  if (!element) return;
+  const char* text = element->Attribute(attribute);
+  if (!text) {
+    check(!required, path, where, ": <", element->Name(), "> needs attribute '", attribute, "'");
+    return;
+  }
+  std::istringstream in(text);
+  int n = 0;
+  for (std::string word; in >> word; ++n) {
+    char* end = nullptr;
+    const double v = std::strtod(word.c_str(), &end);
+    check(end && *end == '\0' && std::isfinite(v), path, where, ": <", element->Name(), " ", attribute, "=\"",
+          text, "\">: '", word, "' is not a finite number");
+  }
+  check(n == count, path, where, ": <", element->Name(), " ", attribute, "=\"", text, "\">: expected ", count,
+        count == 1 ? " number" : " numbers", ", got ", n);
+}
+
 /// Structural checks with line numbers before urdfdom parses the file (urdfdom's own failures say little and are
 /// printed through console_bridge): well-formed XML, a <robot>, known joint types, joints naming existing links,
-/// every link with at most one parent (no loops), exactly one root.
-inline void validateUrdfStructure(const std::string& path) {
+/// finite numbers in origins, axes, limits and mimics, every link with at most one parent (no loops), exactly one
+/// root. Returns each joint's position in the file (urdfdom orders children by joint name; mmc keeps file order).
+inline std::map<std::string, int> validateUrdfStructure(const std::string& path) {
   tinyxml2::XMLDocument doc;
   const tinyxml2::XMLError status = doc.LoadFile(path.c_str());
   check(status != tinyxml2::XML_ERROR_FILE_NOT_FOUND && status != tinyxml2::XML_ERROR_FILE_COULD_NOT_BE_OPENED,
@@ -41,12 +66,14 @@ inline void validateUrdfStructure(const std::string& path) {
   check(!links.empty(), path, "the robot has no <link>");
   std::map<std::string, std::string> parent_of;
   std::set<std::string> joints;
+  std::map<std::string, int> file_index;
   for (auto* joint = robot->FirstChildElement("joint"); joint; joint = joint->NextSiblingElement("joint")) {
     const int line = joint->GetLineNum();
     const char* name = joint->Attribute("name");
     check(name && *name, path, "line ", line, ": <joint> without a name");
     const std::string where = str("joint '", name, "' (line ", line, ")");
     check(joints.insert(name).second, path, where, " is defined twice");
+    file_index[name] = static_cast<int>(file_index.size());
     const char* type = joint->Attribute("type");
     check(type != nullptr, path, where, ": missing type");
     const std::string t = type;
@@ -70,6 +97,18 @@ inline void validateUrdfStructure(const std::string& path) {
     if (t == "revolute" || t == "prismatic") {
       const tinyxml2::XMLElement* limit = joint->FirstChildElement("limit");
       check(limit != nullptr, path, where, ": a ", t, " joint needs a <limit>");
+      checkNumbers(limit, "lower", 1, path, where, true);
+      checkNumbers(limit, "upper", 1, path, where, true);
+    }
+    if (const tinyxml2::XMLElement* origin = joint->FirstChildElement("origin")) {
+      checkNumbers(origin, "xyz", 3, path, where);
+      checkNumbers(origin, "rpy", 3, path, where);
+    }
+    checkNumbers(joint->FirstChildElement("axis"), "xyz", 3, path, where);
+    if (const tinyxml2::XMLElement* mimic = joint->FirstChildElement("mimic")) {
+      check(t != "floating" && t != "fixed", path, where, ": a ", t, " joint cannot mimic");
+      checkNumbers(mimic, "multiplier", 1, path, where);
+      checkNumbers(mimic, "offset", 1, path, where);
     }
   }
   std::vector<std::string> roots;
@@ -85,9 +124,11 @@ inline void validateUrdfStructure(const std::string& path) {
       cur = parent_of[cur];
     }
   }
+  return file_index;
 }
 
-/// Suppresses urdfdom's console_bridge output while in scope (library code never prints).
+/// Suppresses urdfdom's console_bridge output while in scope (library code never prints). console_bridge's level is
+/// global: loading URDFs from several threads at once may leave another thread's logging silenced meanwhile.
 struct ConsoleBridgeSilencer {
   console_bridge::LogLevel saved = console_bridge::getLogLevel();
   ConsoleBridgeSilencer() { console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE); }
@@ -108,13 +149,14 @@ inline kinematics::Transform<double> toTransform(const urdf::Pose& pose) {
 /// attached to the world by a fixed identity joint); each revolute, continuous and prismatic joint gets one
 /// coordinate named after it (limits from <limit>; continuous joints are unbounded), a floating joint gets six
 /// (<name>_tx, _ty, _tz, _rx, _ry, _rz), and a <mimic> joint is driven by the coordinate of the joint it mimics
-/// (value = multiplier q + offset) without a coordinate of its own. Links with an <inertial> become scale groups of
-/// their own (massless links are not scaled). Throws mmc::Error naming the file and element on bad input.
+/// (value = multiplier q + offset) without a coordinate of its own. Children are visited in the order of their joints
+/// in the file, so coordinates come in file order. Links with an <inertial> (the root too) become scale groups of
+/// their own; massless links are not scaled. Throws mmc::Error naming the file and element on bad input.
 inline kinematics::Model<double> loadUrdf(const std::string& path) {
   using kinematics::Coordinate;
   using kinematics::Joint;
   using kinematics::Model;
-  detail::validateUrdfStructure(path);
+  const std::map<std::string, int> file_index = detail::validateUrdfStructure(path);
   urdf::ModelInterfaceSharedPtr urdf;
   {
     detail::ConsoleBridgeSilencer silence;
@@ -124,17 +166,22 @@ inline kinematics::Model<double> loadUrdf(const std::string& path) {
   urdf::LinkConstSharedPtr root = urdf->getRoot();
   check(root != nullptr, path, "no root link");
 
-  // Depth-first order, children in file order as urdfdom keeps them.
+  // Depth-first order, children in the order of their joints in the file.
   std::vector<urdf::LinkConstSharedPtr> order;
   std::function<void(const urdf::LinkConstSharedPtr&)> visit = [&](const urdf::LinkConstSharedPtr& link) {
     order.push_back(link);
-    for (const auto& child : link->child_links) visit(child);
+    std::vector<urdf::LinkConstSharedPtr> children(link->child_links.begin(), link->child_links.end());
+    std::sort(children.begin(), children.end(), [&](const auto& a, const auto& b) {
+      return file_index.at(a->parent_joint->name) < file_index.at(b->parent_joint->name);
+    });
+    for (const auto& child : children) visit(child);
   };
   visit(root);
 
   Model<double> model;
   // Coordinates first (a mimic joint may come before the joint it mimics).
-  std::map<std::string, int> coordinate_of_joint;
+  std::map<std::string, int> coordinate_of_joint;  // revolute, continuous and prismatic joints only
+  std::map<std::string, int> first_coordinate_of_floating;
   for (const auto& link : order) {
     const auto& j = link->parent_joint;
     if (!j || j->mimic) continue;
@@ -166,7 +213,7 @@ inline kinematics::Model<double> loadUrdf(const std::string& path) {
           c.name = j->name + suffix[k];
           c.rotational = k >= 3;
           const int index = model.addCoordinate(c);
-          if (k == 0) coordinate_of_joint[j->name] = index;
+          if (k == 0) first_coordinate_of_floating[j->name] = index;
         }
         break;
       }
@@ -199,7 +246,7 @@ inline kinematics::Model<double> loadUrdf(const std::string& path) {
               "', which is not a revolute, continuous or prismatic joint of this robot (or mimics another)");
         coordinate = it->second;
         motion = kinematics::AxisFunction<double>::linear(j->mimic->multiplier, j->mimic->offset);
-      } else if (j->type != urdf::Joint::FIXED) {
+      } else if (j->type != urdf::Joint::FIXED && j->type != urdf::Joint::FLOATING) {
         coordinate = coordinate_of_joint.at(j->name);
       }
       switch (j->type) {
@@ -207,7 +254,9 @@ inline kinematics::Model<double> loadUrdf(const std::string& path) {
         case urdf::Joint::REVOLUTE:
         case urdf::Joint::CONTINUOUS: joint = Joint<double>::revolute(placement, axis, coordinate, motion); break;
         case urdf::Joint::PRISMATIC: joint = Joint<double>::prismatic(placement, axis, coordinate, motion); break;
-        case urdf::Joint::FLOATING: joint = Joint<double>::floating(placement, coordinate); break;
+        case urdf::Joint::FLOATING:
+          joint = Joint<double>::floating(placement, first_coordinate_of_floating.at(j->name));
+          break;
         default: throw Error(path, str(where, ": unsupported joint type"));
       }
       joint.name = j->name;
@@ -220,7 +269,7 @@ inline kinematics::Model<double> loadUrdf(const std::string& path) {
     }
   }
   for (const auto& link : order)
-    if (link->inertial && link->parent_joint) model.setScaleGroup(link->name, {body_of_link.at(link->name)});
+    if (link->inertial) model.setScaleGroup(link->name, {body_of_link.at(link->name)});
   return model;
 }
 

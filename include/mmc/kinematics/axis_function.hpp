@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -165,6 +166,10 @@ struct AxisFunction {
   template <typename T>
   T evaluateSpline(const T& q, T* derivative) const {
     const std::size_t n = x.size();
+    if (n < 2 || ypp.size() != n || y.size() != n) {  // not built by cubicSpline(): no silent number
+      if (derivative) *derivative = T(std::numeric_limits<double>::quiet_NaN());
+      return T(std::numeric_limits<double>::quiet_NaN());
+    }
     const double qd = toDouble(q);
     if (qd <= toDouble(x[0]) || qd >= toDouble(x[n - 1])) {
       // Linear extension with the end slope (from the spline's derivative at the end knot).

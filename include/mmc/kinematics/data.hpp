@@ -14,7 +14,10 @@ struct Data {
   using Matrix3X = Eigen::Matrix<S, 3, Eigen::Dynamic>;
 
   explicit Data(const Model<S>& model)
-      : world_from_body(model.numBodies()),
+      : num_bodies(model.numBodies()),
+        num_markers(model.numMarkers()),
+        num_jacobian_columns(model.markerJacobianColumns()),
+        world_from_body(model.numBodies()),
         body_scale(model.numBodies(), Vec3<S>::Ones()),
         joint_geometric_offset(model.numBodies(), Vec3<S>::Zero()),
         joint_value(model.numBodies(), S(0)),
@@ -32,6 +35,16 @@ struct Data {
       body_angular.emplace_back(Matrix3X::Zero(3, k));
       body_linear.emplace_back(Matrix3X::Zero(3, k));
     }
+  }
+
+  /// The sizes of the model this Data was built for; the algorithms throw mmc::Error on a mismatch (a model whose
+  /// markers changed after the Data was built needs a new Data).
+  int num_bodies = 0, num_markers = 0, num_jacobian_columns = 0;
+
+  /// True when this Data fits `model` (same numbers of bodies, markers and Jacobian columns).
+  bool fits(const Model<S>& model) const {
+    return num_bodies == model.numBodies() && num_markers == model.numMarkers() &&
+           num_jacobian_columns == model.markerJacobianColumns();
   }
 
   std::vector<Transform<S>> world_from_body;  ///< pose of each body frame in the world (Z-up)

@@ -33,6 +33,7 @@ inline void multiplyAdd3(const Mat3<S>& A, const Vec3<S>& v, const Vec3<S>& t, V
   out(2) = A(2, 0) * v(0) + A(2, 1) * v(1) + A(2, 2) * v(2) + t(2);
 }
 
+/// M * Rot(unit axis K, angle) for an axis-aligned rotation: only two columns change.
 template <int K, typename S>
 inline void multiplyByAxisRotationFixed(const Mat3<S>& M, const S& c, const S& s, Mat3<S>& out) {
   constexpr int i = (K + 1) % 3, j = (K + 2) % 3;
@@ -65,6 +66,8 @@ inline bool isGeometric(const CustomAxis<S>& a) {
 /// cosines are computed first in one vectorised batch.
 template <typename S>
 void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S* group_scales = nullptr) {
+  check(data.fits(model), "forwardKinematics", "the Data was built for another model (", data.num_bodies,
+        " bodies, ", data.num_markers, " markers; the model has ", model.numBodies(), ", ", model.numMarkers(), ")");
   const int nb = model.numBodies();
   const std::vector<FkStep<S>>& steps = model.fkSteps();
   for (int b = 0; b < nb; ++b) {
@@ -166,6 +169,7 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
 /// `offsets` (3 x markers, column-major) replaces the model's marker offsets when not null.
 template <typename S>
 void computeMarkerPositions(const Model<S>& model, Data<S>& data, const S* offsets = nullptr) {
+  check(data.fits(model), "computeMarkerPositions", "the Data was built for another model");
   const int nm = model.numMarkers();
   const int* bodies = model.markerBodies().data();
   const S* model_offsets = model.markerOffsets().data();
@@ -180,12 +184,27 @@ void computeMarkerPositions(const Model<S>& model, Data<S>& data, const S* offse
   }
 }
 
-/// forwardKinematics followed by computeMarkerPositions.
+/// forwardKinematics followed by computeMarkerPositions. The raw pointers hold model.numCoordinates() coordinates,
+/// 3 model.numScaleGroups() scales and 3 model.numMarkers() offsets; the Eigen overload checks these sizes.
 template <typename S>
 void computeMarkers(const Model<S>& model, Data<S>& data, const S* q, const S* group_scales = nullptr,
                     const S* offsets = nullptr) {
   forwardKinematics(model, data, q, group_scales);
   computeMarkerPositions(model, data, offsets);
+}
+
+/// computeMarkers with size-checked Eigen arguments; empty `group_scales` / `offsets` mean ones / the model's.
+template <typename S>
+void computeMarkers(const Model<S>& model, Data<S>& data, const VecX<S>& q, const VecX<S>& group_scales = VecX<S>(),
+                    const Eigen::Matrix<S, 3, Eigen::Dynamic>& offsets = Eigen::Matrix<S, 3, Eigen::Dynamic>()) {
+  check(q.size() == model.numCoordinates(), "computeMarkers", "expected ", model.numCoordinates(),
+        " coordinates, got ", q.size());
+  check(group_scales.size() == 0 || group_scales.size() == 3 * model.numScaleGroups(), "computeMarkers",
+        "expected ", 3 * model.numScaleGroups(), " scale factors (3 per scale group), got ", group_scales.size());
+  check(offsets.cols() == 0 || offsets.cols() == model.numMarkers(), "computeMarkers", "expected offsets for ",
+        model.numMarkers(), " markers, got ", offsets.cols());
+  computeMarkers(model, data, q.data(), group_scales.size() ? group_scales.data() : nullptr,
+                 offsets.cols() ? offsets.data() : nullptr);
 }
 
 /// The spatial Jacobian columns of every dof (data.dof_angular, data.dof_linear) for the pose of the last
@@ -253,10 +272,12 @@ void computeDofColumns(const Model<S>& model, Data<S>& data, const S* q) {
 }
 
 /// Compact Jacobians of all marker positions with respect to q, into data.marker_jacobian (see Data). Requires
-/// forwardKinematics and computeMarkerPositions for the same q (and scales, offsets). Each column is
+/// forwardKinematics and computeMarkerPositions for the same q (and scales, offsets): q is passed again for the
+/// derivatives of the axis functions and must be the same array. Each column is
 /// dof_linear + dof_angular x p summed over the dofs of that coordinate on the marker's path.
 template <typename S>
 void computeMarkerJacobians(const Model<S>& model, Data<S>& data, const S* q) {
+  check(data.fits(model), "computeMarkerJacobians", "the Data was built for another model");
   computeDofColumns(model, data, q);
   // Per body with markers, its support columns (angular W and linear V, one per coordinate on its path); then
   // each marker's block is V - [p]x W, one small dense product.
@@ -290,6 +311,7 @@ void computeMarkerJacobians(const Model<S>& model, Data<S>& data, const S* q) {
 }
 
 /// Dense 3 x numCoordinates Jacobian of marker m from the compact one (zeros off the marker's support path).
+/// Allocates its result: for inspection and tests, not for hot loops.
 template <typename S>
 Eigen::Matrix<S, 3, Eigen::Dynamic> denseMarkerJacobian(const Model<S>& model, const Data<S>& data, int marker) {
   Eigen::Matrix<S, 3, Eigen::Dynamic> J = Eigen::Matrix<S, 3, Eigen::Dynamic>::Zero(3, model.numCoordinates());

@@ -10,6 +10,7 @@
 #include <array>
 #include <cmath>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace mmc::kinematics {
@@ -318,11 +319,16 @@ class Model {
   Coordinate<S>& mutableCoordinate(int index) { return coordinates_.at(index); }
 
   int addCoordinate(const Coordinate<S>& coordinate) {
-    check(!coordinate.name.empty(), "Model::addCoordinate", "a coordinate needs a name");
-    check(findCoordinate(coordinate.name) < 0, "Model::addCoordinate", "coordinate '", coordinate.name,
-          "' already exists");
-    check(!(coordinate.lower > coordinate.upper), "Model::addCoordinate", "coordinate '", coordinate.name,
+    using std::isnan;
+    const char* where = "Model::addCoordinate";
+    check(!coordinate.name.empty(), where, "a coordinate needs a name");
+    check(findCoordinate(coordinate.name) < 0, where, "coordinate '", coordinate.name, "' already exists");
+    check(!isnan(toDouble(coordinate.lower)) && !isnan(toDouble(coordinate.upper)), where, "coordinate '",
+          coordinate.name, "': NaN limit (use -inf / +inf for none)");
+    check(coordinate.lower <= coordinate.upper, where, "coordinate '", coordinate.name,
           "': lower limit above upper limit");
+    check(isFiniteValue(coordinate.default_value), where, "coordinate '", coordinate.name,
+          "': the default value is not finite");
     coordinates_.push_back(coordinate);
     return numCoordinates() - 1;
   }
@@ -367,6 +373,19 @@ class Model {
           coordinates_[a.coordinate].rotational = false;
       }
     }
+    for (int r = 0; r < 3; ++r) {
+      check(isFiniteValue(joint.parent_from_joint.t[r]), where, "joint '", joint.name,
+            "': the placement translation is not finite");
+      for (int c = 0; c < 3; ++c)
+        check(isFiniteValue(joint.parent_from_joint.R(r, c)), where, "joint '", joint.name,
+              "': the placement rotation is not finite");
+    }
+    const double orthonormality =
+        toDouble((joint.parent_from_joint.R.transpose() * joint.parent_from_joint.R - Mat3<S>::Identity())
+                     .cwiseAbs()
+                     .maxCoeff());
+    check(orthonormality < 1e-6 && toDouble(joint.parent_from_joint.R.determinant()) > 0, where, "joint '",
+          joint.name, "': the placement rotation is not a rotation (max |R'R - I| = ", orthonormality, ")");
     joint.placement_rotation_identity = joint.parent_from_joint.R == Mat3<S>::Identity();
     if (joint.type == JointType::Revolute) {
       Mat3<S> K;
@@ -384,10 +403,15 @@ class Model {
   }
 
   int addMarker(const Marker<S>& marker) {
-    check(!marker.name.empty(), "Model::addMarker", "a marker needs a name");
-    check(findMarker(marker.name) < 0, "Model::addMarker", "marker '", marker.name, "' already exists");
-    check(marker.body >= 0 && marker.body < numBodies(), "Model::addMarker", "marker '", marker.name,
-          "' is on body ", marker.body, " but the model has ", numBodies(), " bodies");
+    const char* where = "Model::addMarker";
+    check(!marker.name.empty(), where, "a marker needs a name");
+    check(findMarker(marker.name) < 0, where, "marker '", marker.name, "' already exists");
+    check(marker.body >= 0 && marker.body < numBodies(), where, "marker '", marker.name, "' is on body ",
+          marker.body, " but the model has ", numBodies(), " bodies");
+    check(isFiniteValue(marker.offset[0]) && isFiniteValue(marker.offset[1]) && isFiniteValue(marker.offset[2]),
+          where, "marker '", marker.name, "': the offset is not finite");
+    check(isFiniteValue(marker.weight) && marker.weight >= S(0), where, "marker '", marker.name,
+          "': the weight must be finite and non-negative");
     markers_.push_back(marker);
     rebuildMarkerLayout();
     return numMarkers() - 1;
@@ -397,34 +421,37 @@ class Model {
     rebuildMarkerLayout();
   }
 
-  /// Puts `bodies` in scale group `name` (created when new). A body belongs to at most one group.
+  /// Puts `bodies` (at least one) in scale group `name` (created when new). A body belongs to at most one group:
+  /// a body already in another group is an error.
   int setScaleGroup(const std::string& name, const std::vector<int>& bodies) {
+    const char* where = "Model::setScaleGroup";
+    check(!name.empty(), where, "a scale group needs a name");
+    check(!bodies.empty(), where, "scale group '", name, "' has no bodies");
     int g = findScaleGroup(name);
+    for (int b : bodies) {
+      check(b >= 0 && b < numBodies(), where, "scale group '", name, "': body index ", b, " does not exist");
+      if (body_scale_group_[b] >= 0 && body_scale_group_[b] != g)
+        throw Error(where, str("scale group '", name, "': body '", body_names_[b], "' is already in group '",
+                               scale_group_names_[body_scale_group_[b]], "'"));
+    }
     if (g < 0) {
       scale_group_names_.push_back(name);
       g = numScaleGroups() - 1;
     }
-    for (int b : bodies) {
-      check(b >= 0 && b < numBodies(), "Model::setScaleGroup", "scale group '", name, "': body index ", b,
-            " does not exist");
-      body_scale_group_[b] = g;
-    }
+    for (int b : bodies) body_scale_group_[b] = g;
     rebuildFkSteps();
     return g;
   }
-  /// Replaces the function that drives a revolute or prismatic joint (e.g. a URDF mimic joint's linear coupling by
-  /// OpenSim's spline), optionally with another driving coordinate.
-  void setMotionFunction(int body, const AxisFunction<S>& function, int coordinate = -1) {
+  /// Replaces the function of its coordinate that drives a revolute or prismatic joint (e.g. a URDF mimic joint's
+  /// linear coupling by OpenSim's spline). The driving coordinate stays the same.
+  void setMotionFunction(int body, const AxisFunction<S>& function) {
     const std::string where = "Model::setMotionFunction";
     check(body >= 0 && body < numBodies(), where, "body index ", body, " does not exist");
     Joint<S>& j = joints_[body];
     check(j.type == JointType::Revolute || j.type == JointType::Prismatic, where, "joint '", j.name,
           "' is ", toString(j.type), ", expected revolute or prismatic");
-    if (coordinate >= 0) {
-      check(coordinate < numCoordinates(), where, "coordinate index ", coordinate, " does not exist");
-      check(numDofs() == 0 || coordinate == j.coordinate, where, "joint '", j.name,
-            "': changing the driving coordinate after bodies were added is not supported");
-    }
+    check(function.kind != AxisFunction<S>::Kind::CubicSpline || function.x.size() >= 2, where, "joint '", j.name,
+          "': a spline needs at least 2 knots");
     j.motion_function = function;
     rebuildFkSteps();
   }
@@ -437,7 +464,10 @@ class Model {
   }
   /// One scale group per body, named after it (the default for models without a scale-group file).
   void setOneScaleGroupPerBody(const std::vector<int>& bodies) {
-    for (int b : bodies) setScaleGroup(body_names_[b], {b});
+    for (int b : bodies) {
+      check(b >= 0 && b < numBodies(), "Model::setOneScaleGroupPerBody", "body index ", b, " does not exist");
+      setScaleGroup(body_names_[b], {b});
+    }
   }
 
   /// The same model with scalar type T (ceres::Jet for autodiff); cast once, not per evaluation.
@@ -469,6 +499,20 @@ class Model {
  private:
   template <typename T>
   friend class Model;
+
+  template <typename T>
+  static double toDouble(const T& v) {
+    if constexpr (std::is_arithmetic_v<T>) {
+      return static_cast<double>(v);
+    } else {
+      return static_cast<double>(v.a);  // ceres::Jet
+    }
+  }
+  template <typename T>
+  static bool isFiniteValue(const T& v) {
+    using std::isfinite;
+    return isfinite(toDouble(v));
+  }
 
   static int find(const std::vector<std::string>& names, const std::string& name) {
     for (std::size_t i = 0; i < names.size(); ++i)

@@ -12,6 +12,7 @@
 // runs it alone as bench_kinematics_check) and the program exits with status 1 when the libraries disagree
 // (positions 1e-12 m, Jacobians 1e-10) or mmc's Jacobian disagrees with its own central differences.
 
+#include <mmc/io/load_model.hpp>
 #include <mmc/io/model_files.hpp>
 #include <mmc/io/urdf.hpp>
 #include <mmc/kinematics.hpp>
@@ -132,19 +133,44 @@ const Setup& setup() {
   return s;
 }
 
+/// The model as mmc users load it (loadModel: the sidecar's exact SimmSpline knee instead of the linear mimics), for
+/// the *_ExactKnee benchmarks; same coordinates and markers as Setup::model.
+const Model& exactKneeModel() {
+  static const Model model = mmc::io::loadModel(kUrdfPath, kMarkerSetPath);
+  return model;
+}
+
 // --- mmc ---------------------------------------------------------------------------------------------------------
 
-void BM_mmc_FK(benchmark::State& state) {
+void timeMmcFK(benchmark::State& state, const Model& model) {
   const Setup& s = setup();
-  Data data(s.model);
+  Data data(model);
   std::size_t i = 0;
   for (auto _ : state) {
-    mmc::kinematics::computeMarkers(s.model, data, s.poses[i++ % kNumPoses].data());
+    mmc::kinematics::computeMarkers(model, data, s.poses[i++ % kNumPoses].data());
     benchmark::DoNotOptimize(data.marker_positions.data());
     benchmark::ClobberMemory();
   }
 }
+
+void timeMmcJacobian(benchmark::State& state, const Model& model) {
+  const Setup& s = setup();
+  Data data(model);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const double* q = s.poses[i++ % kNumPoses].data();
+    mmc::kinematics::computeMarkers(model, data, q);
+    mmc::kinematics::computeMarkerJacobians(model, data, q);
+    benchmark::DoNotOptimize(data.marker_jacobian.data());
+    benchmark::ClobberMemory();
+  }
+}
+
+void BM_mmc_FK(benchmark::State& state) { timeMmcFK(state, setup().model); }
 BENCHMARK(BM_mmc_FK);
+
+void BM_mmc_FK_ExactKnee(benchmark::State& state) { timeMmcFK(state, exactKneeModel()); }
+BENCHMARK(BM_mmc_FK_ExactKnee);
 
 void BM_mmc_FK_bodies(benchmark::State& state) {
   const Setup& s = setup();
@@ -158,19 +184,11 @@ void BM_mmc_FK_bodies(benchmark::State& state) {
 }
 BENCHMARK(BM_mmc_FK_bodies);
 
-void BM_mmc_Jacobian(benchmark::State& state) {
-  const Setup& s = setup();
-  Data data(s.model);
-  std::size_t i = 0;
-  for (auto _ : state) {
-    const double* q = s.poses[i++ % kNumPoses].data();
-    mmc::kinematics::computeMarkers(s.model, data, q);
-    mmc::kinematics::computeMarkerJacobians(s.model, data, q);
-    benchmark::DoNotOptimize(data.marker_jacobian.data());
-    benchmark::ClobberMemory();
-  }
-}
+void BM_mmc_Jacobian(benchmark::State& state) { timeMmcJacobian(state, setup().model); }
 BENCHMARK(BM_mmc_Jacobian);
+
+void BM_mmc_Jacobian_ExactKnee(benchmark::State& state) { timeMmcJacobian(state, exactKneeModel()); }
+BENCHMARK(BM_mmc_Jacobian_ExactKnee);
 
 void BM_mmc_JacobianOnly(benchmark::State& state) {
   // The Jacobian of the pose whose forward kinematics was just computed in the same Data (as in a solver), with the

@@ -72,8 +72,8 @@ std::vector<std::pair<std::string, int>> jointCounts(const Model<double>& model)
   return counts;
 }
 
-// Bodies outside every scale group: the URDF loader puts each link with an <inertial> in a group of its own and
-// the sidecar regroups only those, so these are the massless links (joint-chain frames, the ground).
+// Bodies outside every scale group (in mmc's URDF convention the massless joint-chain links and the ground; a
+// sidecar may leave out others).
 int numUnscaledBodies(const Model<double>& model) {
   int n = 0;
   for (int b = 0; b < model.numBodies(); ++b) n += model.scaleGroup(b) < 0;
@@ -263,8 +263,8 @@ void printMarkers(const Model<double>& model, const kinematics::Data<double>& da
 
 void printModelSummary(const Model<double>& model, std::ostream& out) {
   const int unscaled = numUnscaledBodies(model);
-  out << "Bodies       " << model.numBodies() << " (" << model.numBodies() - unscaled << " with mass, " << unscaled
-      << " massless links)\n";
+  out << "Bodies       " << model.numBodies() << " (" << model.numBodies() - unscaled << " scaled, " << unscaled
+      << " unscaled links)\n";
   out << "Joints       " << model.numBodies() << ":";
   bool first = true;
   for (const auto& [kind, n] : jointCounts(model)) {

@@ -125,7 +125,7 @@ TEST(Tools, ModelInfoOnAPlainUrdf) {
   const Result r = run(runModelInfo, {"mmc model info", urdf.string()});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("Model        two_links\n"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("Bodies       2 (1 with mass, 1 massless links)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Bodies       2 (1 scaled, 1 unscaled links)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Joints       2: 1 revolute, 1 fixed"), std::string::npos) << r.out;
   EXPECT_EQ(rowCells(r.out, "shoulder"), (std::vector<std::string>{"shoulder", "deg", "0.0", "-90.0", "45.0"}));
 }

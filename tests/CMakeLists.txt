@@ -28,7 +28,8 @@ if(OpenCV_FOUND)
     calibration/test_calibration.cpp
   )
   if(MMC_OPENCV_TEST_SOURCES)
-    mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres mmc::opencv ${OpenCV_LIBS})
+    mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres mmc::opencv ${OpenCV_LIBS}
+                 ${MMC_TOOL_TEST_LIBS})
   endif()
 endif()
 

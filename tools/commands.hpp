@@ -31,6 +31,13 @@ struct Command {
   CommandFunction run;
 };
 
+/// `mmc calibrate <subcommand>`: board calibration (nested table: intrinsics, extrinsics).
+int runCalibrate(int argc, char** argv, std::ostream& out, std::ostream& err);
+/// `mmc calibrate intrinsics --images GLOB_OR_DIR --board chessboard|charuco --cols N --rows N --square M [...]
+/// --out FILE.toml`: one camera's intrinsics (OpenCV), per-view and total RMS.
+int runCalibrateIntrinsics(int argc, char** argv, std::ostream& out, std::ostream& err);
+/// `mmc calibrate extrinsics --calibration FILE.toml --observations CSV_OR_DIR --out FILE.toml`: a rig's poses.
+int runCalibrateExtrinsics(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// `mmc model <subcommand>`: inspect a model (nested table: info).
 int runModel(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// `mmc model info MODEL [--markers SET.toml] [--pose default|zero] [--json FILE]`.
@@ -48,6 +55,8 @@ void printModelSummary(const kinematics::Model<double>& model, std::ostream& out
 /// The top-level commands of `mmc`, in the order `mmc help` lists them.
 inline const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
+      {"calibrate", "board calibration: 'mmc calibrate intrinsics' (a camera), 'mmc calibrate extrinsics' (a rig)",
+       runCalibrate},
       {"demo", "forward kinematics of the full-body model at two poses, with timings", runDemo},
       {"model", "inspect a model: 'mmc model info MODEL' lists bodies, coordinates, markers", runModel},
   };

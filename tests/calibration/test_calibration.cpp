@@ -12,10 +12,17 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
+
+#if __has_include("commands.hpp")  // the tool's subcommands (mmc_tool_commands), when the tools are built
+#include "commands.hpp"
+#define MMC_TEST_TOOL_COMMANDS 1
+#endif
 
 namespace {
 
@@ -109,6 +116,18 @@ TEST(CalibrationChessboard, OpenCvSampleIntrinsics) {
               sample.camera.intrinsics().fx, sample.rms_px, sample.view_rms_px[1]);
   EXPECT_NEAR(sample.camera.intrinsics().fx, 535.9157, 0.001 * 535.9157);
   EXPECT_NEAR(sample.rms_px, 0.3926, 0.03);
+
+  // The fisheye model through cv::fisheye::calibrate, measured with mmc's Fisheye policy.
+  mmc::opencv::IntrinsicsOptions fisheye_options;
+  fisheye_options.fisheye = true;
+  const mmc::opencv::IntrinsicsResult fisheye = mmc::opencv::calibrateIntrinsics(views, width, height, fisheye_options);
+  std::printf("  chessboard, fisheye: fx %.3f, RMS %.4f px (OpenCV %.4f)\n", fisheye.camera.intrinsics().fx,
+              fisheye.rms_px, fisheye.opencv_rms_px);
+  EXPECT_EQ(fisheye.camera.kind(), mmc::CameraModelKind::Fisheye);
+  EXPECT_LE(fisheye.rms_px, 0.45);
+  EXPECT_NEAR(fisheye.rms_px, fisheye.opencv_rms_px, 1e-4);
+  fisheye_options.fix_aspect_ratio = true;
+  EXPECT_THROW(mmc::opencv::calibrateIntrinsics(views, width, height, fisheye_options), mmc::Error);
 
   options.k1_only = true;
   const mmc::opencv::IntrinsicsResult k1 = mmc::opencv::calibrateIntrinsics(views, width, height, options);
@@ -422,5 +441,194 @@ TEST(CalibrationBadInput, BoardViewsCsv) {
   }
   std::remove(file.c_str());
 }
+
+// --- the `mmc calibrate` tool -------------------------------------------------------------------------------------
+
+#ifdef MMC_TEST_TOOL_COMMANDS
+
+struct ToolResult {
+  int code = -1;
+  std::string out, err;
+};
+
+ToolResult runTool(mmc::tools::CommandFunction command, const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  ToolResult r;
+  r.code = mmc::tools::runWithArgs(command, args, out, err);
+  r.out = out.str();
+  r.err = err.str();
+  return r;
+}
+
+std::filesystem::path scratchDir(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("mmc_test_calibration_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+TEST(CalibrationTool, IntrinsicsOnOpenCvSampleAddCamerasToOneFile) {
+  const std::filesystem::path dir = scratchDir("intrinsics");
+  const std::string out = (dir / "intrinsics.toml").string();
+  const std::string images = kData + "opencv-chessboard/opencv-doc_4.6.0+dfsg-12/examples/data/left*.jpg";
+  const ToolResult r = runTool(mmc::tools::runCalibrateIntrinsics,
+                               {"mmc calibrate intrinsics", "--images", images, "--board", "chessboard", "--cols", "9",
+                                "--rows", "6", "--square", "0.025", "--fix-aspect", "--camera", "left", "--out", out});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Board found in 13 of 13 images"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("left02.jpg"), std::string::npos);
+  EXPECT_NE(r.out.find("Total RMS 0.18"), std::string::npos) << r.out;
+  const ToolResult k1 = runTool(mmc::tools::runCalibrateIntrinsics,
+                                {"mmc calibrate intrinsics", "--images", images, "--board", "chessboard", "--cols", "9",
+                                 "--rows", "6", "--square", "0.025", "--k1-only", "--camera", "left_k1", "--out", out});
+  ASSERT_EQ(k1.code, 0) << k1.err;
+  const CameraRig rig = mmc::io::readCalibrationToml(out);
+  ASSERT_EQ(rig.size(), 2u);
+  EXPECT_NEAR(rig.camera("left").intrinsics().fx, 535.9157, 0.005 * 535.9157);
+  EXPECT_EQ(rig.camera("left_k1").distortion()[1], 0.0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CalibrationTool, ExtrinsicsFromCaliscopeCsv) {
+  const std::filesystem::path dir = scratchDir("extrinsics_csv");
+  const std::string out = (dir / "calib.toml").string();
+  const std::string saved = (dir / "observations.csv").string();
+  const ToolResult r = runTool(
+      mmc::tools::runCalibrateExtrinsics,
+      {"mmc calibrate extrinsics", "--calibration", kCaliscope + "camera_array.toml", "--observations",
+       kCaliscope + "calibration/extrinsic/CHARUCO/xy_CHARUCO.csv", "--save-observations", saved, "--out", out});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Total RMS"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cam_3"), std::string::npos);
+  toml::table metadata;
+  const CameraRig rig = mmc::io::readCalibrationToml(out, {}, &metadata);
+  ASSERT_EQ(rig.size(), 4u);
+  EXPECT_TRUE(metadata["error"].is_floating_point());
+  EXPECT_EQ(mmc::calibration::readBoardViewsCsv(saved).size(), 205u);
+  // Unknown option: usage error.
+  EXPECT_EQ(runTool(mmc::tools::runCalibrateExtrinsics, {"mmc calibrate extrinsics", "--frobnicate"}).code, 2);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CalibrationTool, ExtrinsicsFromImageFoldersOfARenderedBoard) {
+  // Three pinhole cameras in front of a ChArUco board in 8 poses; each image is the board rendered by cv::aruco and
+  // warped by the homography K [r1 r2 t] of its pose.
+  const std::filesystem::path dir = scratchDir("extrinsics_images");
+  const mmc::opencv::BoardSpec spec = mmc::opencv::BoardSpec::charuco(5, 7, 0.06, 0.045, "DICT_4X4_50");
+  const int square_px = 120, margin_px = 60;
+  cv::Mat rendered;
+  mmc::opencv::makeCharucoBoard(spec)->draw(cv::Size(5 * square_px + 2 * margin_px, 7 * square_px + 2 * margin_px),
+                                            rendered, margin_px, 1);
+  const double s = spec.square / square_px;  // board_from_rendered: x = (u + 0.5 - margin) s (see the test above)
+  const Eigen::Matrix3d board_from_rendered =
+      (Eigen::Matrix3d() << s, 0, (0.5 - margin_px) * s, 0, s, (0.5 - margin_px) * s, 0, 0, 1).finished();
+  std::vector<Camera> truth;
+  const std::vector<Eigen::Vector3d> centres = {{-0.7, -1.3, 0.9}, {0.0, -1.5, 1.0}, {0.7, -1.2, 0.8}};
+  for (std::size_t c = 0; c < centres.size(); ++c) {
+    const Eigen::Isometry3d camera_from_world = lookAt(centres[c], Eigen::Vector3d(0.0, 0.0, 0.3));
+    truth.emplace_back("cam_" + std::to_string(c), 1280, 720, mmc::CameraModelKind::BrownConrady,
+                       mmc::CameraIntrinsics{1000.0, 1000.0, 640.0, 360.0}, std::vector<double>(5, 0.0),
+                       camera_from_world.rotation(), camera_from_world.translation());
+  }
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  for (int f = 0; f < 8; ++f) {
+    // Upright, facing the cameras (board z along +Y, away from them), tilted up to ~20 degrees.
+    Eigen::Matrix3d upright;
+    upright << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+    Eigen::Isometry3d world_from_board = Eigen::Isometry3d::Identity();
+    world_from_board.linear() = (Eigen::AngleAxisd(0.35 * uniform(random), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(0.35 * uniform(random), Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix() *
+                                upright;
+    world_from_board.translation() =
+        Eigen::Vector3d(-0.15 + 0.1 * uniform(random), 0.1 * uniform(random), 0.55 + 0.1 * uniform(random));
+    for (const Camera& camera : truth) {
+      const Eigen::Isometry3d camera_from_board = camera.cameraFromWorld() * world_from_board;
+      Eigen::Matrix3d Rt;
+      Rt << camera_from_board.linear().col(0), camera_from_board.linear().col(1), camera_from_board.translation();
+      const Eigen::Matrix3d H = camera.K() * Rt * board_from_rendered;
+      cv::Mat H_cv(3, 3, CV_64F);
+      for (int i = 0; i < 9; ++i) H_cv.at<double>(i / 3, i % 3) = H(i / 3, i % 3);
+      cv::Mat image;
+      cv::warpPerspective(rendered, image, H_cv, cv::Size(1280, 720), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                          cv::Scalar(255));
+      std::filesystem::create_directories(dir / "board" / camera.name());
+      char name[32];
+      std::snprintf(name, sizeof(name), "frame_%03d.bmp", f);
+      ASSERT_TRUE(cv::imwrite((dir / "board" / camera.name() / name).string(), image));
+    }
+  }
+  std::vector<Camera> intrinsics;  // the same cameras at the identity: their poses must not be used
+  for (const Camera& c : truth)
+    intrinsics.emplace_back(c.name(), c.width(), c.height(), c.kind(), c.intrinsics(), c.distortion(),
+                            Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  mmc::io::writeCalibrationToml(dir / "intrinsics.toml", CameraRig(intrinsics));
+  const std::string out = (dir / "calib.toml").string();
+  const ToolResult r =
+      runTool(mmc::tools::runCalibrateExtrinsics,
+              {"mmc calibrate extrinsics", "--calibration", (dir / "intrinsics.toml").string(), "--observations",
+               (dir / "board").string(), "--board", "charuco", "--cols", "5", "--rows", "7", "--square", "0.06",
+               "--marker", "0.045", "--dictionary", "DICT_4X4_50", "--out", out});
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("cam_1: board found in 8 of 8 frames"), std::string::npos) << r.out;
+  const CameraRig rig = mmc::io::readCalibrationToml(out);
+  ASSERT_EQ(rig.size(), 3u);
+  for (std::size_t c = 0; c < rig.size(); ++c) {
+    const Eigen::Isometry3d expected = truth[c].cameraFromWorld() * truth[0].cameraFromWorld().inverse();
+    const Eigen::Isometry3d actual = rig[c].cameraFromWorld() * rig[0].cameraFromWorld().inverse();
+    const double angle = angleBetween(expected.rotation(), actual.rotation());
+    const double distance = (expected.translation() - actual.translation()).norm();
+    std::printf("  rendered board, %s: relative to cam_0 %.4f deg, %.3f mm\n", rig[c].name().c_str(), angle,
+                1000.0 * distance);
+    EXPECT_LE(angle, 0.1);
+    EXPECT_LE(distance, 0.002);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CalibrationTool, BadInputIsOneLineAndExitOne) {
+  const std::filesystem::path dir = scratchDir("bad");
+  const std::string no_board = kData + "caliscope-charuco/tests/sessions/chessboard_intrinsic/cam_0_frame_000.jpg";
+  ToolResult r = runTool(mmc::tools::runCalibrateIntrinsics,
+                         {"mmc calibrate intrinsics", "--images", no_board, "--board", "chessboard", "--cols", "6",
+                          "--rows", "9", "--square", "0.03", "--out", (dir / "x.toml").string()});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err.rfind("mmc calibrate intrinsics: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("not found in any of the 1 images"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.toml"));
+  r = runTool(mmc::tools::runCalibrateIntrinsics,
+              {"mmc calibrate intrinsics", "--images", no_board, "--cols", "6", "--rows", "9", "--square", "30",
+               "--out", (dir / "x.toml").string()});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("expected metres"), std::string::npos) << r.err;
+  // Observations of a camera the calibration does not have.
+  const std::string csv = kCaliscope + "calibration/extrinsic/CHARUCO/xy_CHARUCO.csv";
+  const CameraRig reference = mmc::io::readCaliscopeCameraArray(kCaliscope + "camera_array.toml");
+  mmc::io::writeCalibrationToml(dir / "one.toml", CameraRig({reference[0]}));
+  r = runTool(mmc::tools::runCalibrateExtrinsics,
+              {"mmc calibrate extrinsics", "--calibration", (dir / "one.toml").string(), "--observations", csv, "--out",
+               (dir / "y.toml").string()});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("is neither a camera named"), std::string::npos) << r.err;
+  // One camera only.
+  std::vector<BoardView> views0;
+  for (const BoardView& view : mmc::calibration::readBoardViewsCsv(csv))
+    if (view.camera == 0) views0.push_back(view);
+  {
+    std::ofstream file(dir / "cam0.csv");
+    file << mmc::calibration::boardViewsCsvString(views0);
+  }
+  r = runTool(mmc::tools::runCalibrateExtrinsics,
+              {"mmc calibrate extrinsics", "--calibration", (dir / "one.toml").string(), "--observations",
+               (dir / "cam0.csv").string(), "--out", (dir / "y.toml").string()});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("at least two cameras"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "y.toml"));
+  std::filesystem::remove_all(dir);
+}
+
+#endif  // MMC_TEST_TOOL_COMMANDS
 
 }  // namespace

@@ -65,3 +65,16 @@ if(TARGET mmc::urdf AND TARGET mmc::toml)
 else()
   message(STATUS "mmc benchmarks: mmc::urdf or mmc::toml missing (urdfdom, toml++), skipping mmc_bench_kinematics")
 endif()
+
+# --- mmc_bench_triangulation: per-frame DLT, robust and subset-exclusion triangulation at 10, 16, 32 cameras -------
+add_executable(mmc_bench_triangulation bench_triangulation.cpp)
+target_link_libraries(mmc_bench_triangulation PRIVATE mmc::mmc benchmark::benchmark)
+mmc_benchmark_flags(mmc_bench_triangulation)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(mmc_bench_triangulation PRIVATE -Wall -Wextra -Wpedantic)
+endif()
+if(MMC_BUILD_TESTS)
+  # The accuracy table alone (robust triangulation at the noise level), no timing.
+  add_test(NAME bench_triangulation_check COMMAND mmc_bench_triangulation --check-only)
+  set_tests_properties(bench_triangulation_check PROPERTIES TIMEOUT 120)
+endif()

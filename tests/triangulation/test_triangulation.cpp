@@ -398,10 +398,19 @@ TEST(RobustTriangulation, CameraWeightIsTheMedianOfItsPairWeights) {
   std::vector<double> weights;
   const TriangulatedPoint point = triangulateRobust(projections, observations, {}, &weights);
   ASSERT_TRUE(point.ok());
-  for (int c = 0; c < 3; ++c) EXPECT_NEAR(weights[c], expected[c], 1e-9) << c;
+  // The median is only defined to its 0.01 mm tolerance, which moves a weight by up to 2 e w 1e-5 / sigma^2 ~ 1e-4.
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(weights[c], expected[c], 1e-4) << c;
   std::vector<ViewObservation> weighted = observations;
-  for (int c = 0; c < 3; ++c) weighted[c].weight = expected[c];
+  for (int c = 0; c < 3; ++c) weighted[c].weight = weights[c];
   EXPECT_LT((point.point_in_world - triangulateDlt(projections, weighted).point_in_world).norm(), 1e-9);
+  // Pair points: three inverse iterations match the converged DLT (the reference above) far below the median's
+  // 0.01 mm tolerance (here, with a view 47 px off, within 0.1 um).
+  RobustWorkspace workspace;
+  triangulateRobust(projections.data(), observations.data(), 3, {}, workspace);
+  for (int p = 0; p < 3; ++p) {
+    const Eigen::Vector3d batched(workspace.pair_x(p), workspace.pair_y(p), workspace.pair_z(p));
+    EXPECT_LT((batched - pairs[p]).norm(), 1e-7) << p;
+  }
 }
 
 TEST(RobustTriangulation, SessionOverDetections) {

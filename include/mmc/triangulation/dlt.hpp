@@ -104,10 +104,12 @@ inline Eigen::Matrix4d viewNormalMatrix(const ProjectionMatrix& P, double u, dou
 /// The eigenvector of a symmetric positive semi-definite 4x4 M for its smallest eigenvalue, by inverse iteration on
 /// M + s I (s = kInverseIterationShift trace(M)) with an unpivoted LDL^T (stable for positive definite matrices),
 /// started at e4 = (0, 0, 0, 1): the first iterate is the inhomogeneous least-squares solution (W fixed to 1), the
-/// next ones converge to the DLT's singular vector. Stops when successive unit iterates differ by less than
-/// `tolerance` (at least two iterations). Returns false when M is not finite or the factorisation breaks down.
+/// next ones converge to the DLT's singular vector, geometrically with the ratio (lambda_1 + s) / (lambda_2 + s)
+/// (below 1e-4 for well-separated views, so two or three iterations). Stops when no component of successive unit
+/// iterates differs by more than `tolerance` (at least two iterations). Returns false when M is not finite or the
+/// factorisation breaks down.
 inline bool smallestEigenvector(const Eigen::Matrix4d& M, Eigen::Vector4d& x, int max_iterations = 8,
-                                double tolerance = 1e-15) {
+                                double tolerance = 1e-12) {
   const double trace = M.trace();
   if (!(trace > 0.0) || !std::isfinite(trace)) return false;
   const double s = kInverseIterationShift * trace;

@@ -157,12 +157,88 @@ inline GeometricMedian geometricMedian(const Eigen::Ref<const Eigen::ArrayXd>& x
   return result;
 }
 
-/// NumPy's median of values[0, n) (reorders them): the middle value, or the mean of the two middle ones. The
+/// Pairs are solved in blocks of this many, in a loop the compiler vectorises.
+inline constexpr int kPairBlock = 4;
+
+/// The DLT of kPairBlock two-view problems at once, from the 10 distinct entries m[e][lane] of each normal matrix
+/// (order 00 10 20 30 11 21 31 22 32 33): the LDL^T of dlt.hpp's smallestEigenvector() and exactly three inverse
+/// iterations from e4 (the first gives the inhomogeneous solution; each further one multiplies the distance to the
+/// singular vector by lambda_1 / lambda_2, ~1e-4 for a pair seen at a useful angle: far below the median's 0.01 mm
+/// tolerance, even for a pair with a view 200 px off), then the same
+/// degeneracy tests as solveNormalMatrix() (fixesThePoint() on the shifted pivots, a finite W). The lane loop has no
+/// branches so that it vectorises (2 lanes with SSE2, 4 with AVX).
+inline void solvePairBlock(const double (&m)[10][kPairBlock], double (&x)[kPairBlock], double (&y)[kPairBlock],
+                           double (&z)[kPairBlock], bool (&ok)[kPairBlock]) {
+  double margin_d0[kPairBlock], margin_d1[kPairBlock], margin_d2[kPairBlock], margin_d3[kPairBlock];
+  double margin_w[kPairBlock];
+  for (int l = 0; l < kPairBlock; ++l) {
+    const double m00 = m[0][l], m10 = m[1][l], m20 = m[2][l], m30 = m[3][l], m11 = m[4][l];
+    const double m21 = m[5][l], m31 = m[6][l], m22 = m[7][l], m32 = m[8][l], m33 = m[9][l];
+    const double trace3 = m00 + m11 + m22;
+    const double s = kInverseIterationShift * (trace3 + m33);
+    const double d0 = m00 + s, i0 = 1.0 / d0;
+    const double l10 = m10 * i0, l20 = m20 * i0, l30 = m30 * i0;
+    const double d1 = m11 + s - l10 * m10, i1 = 1.0 / d1;
+    const double l21 = (m21 - l20 * m10) * i1, l31 = (m31 - l30 * m10) * i1;
+    const double d2 = m22 + s - l20 * m20 - l21 * l21 * d1, i2 = 1.0 / d2;
+    const double l32 = (m32 - l30 * m20 - l31 * l21 * d1) * i2;
+    const double d3 = m33 + s - l30 * m30 - l31 * l31 * d1 - l32 * l32 * d2, i3 = 1.0 / d3;
+    // Iteration 1 from e4 = (0, 0, 0, 1).
+    double h3 = i3;
+    double h2 = -l32 * h3;
+    double h1 = -l21 * h2 - l31 * h3;
+    double h0 = -l10 * h1 - l20 * h2 - l30 * h3;
+    // Iterations 2 and 3. No normalisation: each multiplies the norm by at most 1 / s = 1e12 / trace, and the trace
+    // of a pair with unit weights is ~ f^2 (1e6 px^2), so three stay below 1e18.
+    for (int iteration = 0; iteration < 2; ++iteration) {
+      const double y0 = h0 * i0;
+      const double z1 = h1 - l10 * h0;
+      const double y1 = z1 * i1;
+      const double z2 = h2 - l20 * h0 - l21 * z1;
+      const double y2 = z2 * i2;
+      const double z3 = h3 - l30 * h0 - l31 * z1 - l32 * z2;
+      h3 = z3 * i3;
+      h2 = y2 - l32 * h3;
+      h1 = y1 - l21 * h2 - l31 * h3;
+      h0 = y0 - l10 * h1 - l20 * h2 - l30 * h3;
+    }
+    const double norm2 = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
+    const double pivot_floor = kMinPivot * trace3;
+    // Margins, tested after the loop: comparisons inside it keep GCC from vectorising it.
+    margin_d0[l] = d0 - pivot_floor;
+    margin_d1[l] = d1 - pivot_floor;
+    margin_d2[l] = d2 - pivot_floor;
+    margin_d3[l] = d3;
+    margin_w[l] = h3 * h3 - kMinHomogeneousW * kMinHomogeneousW * norm2;
+    const double inv_w = 1.0 / h3;
+    x[l] = h0 * inv_w;
+    y[l] = h1 * inv_w;
+    z[l] = h2 * inv_w;
+  }
+  for (int l = 0; l < kPairBlock; ++l) {
+    ok[l] = margin_d0[l] > 0.0 && margin_d1[l] > 0.0 && margin_d2[l] > 0.0 && margin_d3[l] > 0.0 && margin_w[l] > 0.0;
+  }
+}
+
+/// NumPy's median of values[0, n) (may reorder them): the middle value, or the mean of the two middle ones. The
 /// caller passes f = the map applied to each value before averaging (a pair weight from a distance), which is
 /// monotone, so only the middle values need it.
 template <typename Map>
 double medianOf(double* values, int n, Map f) {
   const int middle = n / 2;
+  if (n <= 32) {
+    // A camera's pairs: select by rank (the sorted position, ties broken by index), branch-free; twice as fast as
+    // nth_element or an insertion sort at this size, whose branches the random order mispredicts.
+    double lower = 0.0, upper = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double value = values[i];
+      int rank = 0;
+      for (int j = 0; j < n; ++j) rank += (values[j] < value) | ((values[j] == value) & (j < i));
+      lower = rank == middle - 1 ? value : lower;
+      upper = rank == middle ? value : upper;
+    }
+    return n % 2 == 1 ? f(upper) : 0.5 * (f(lower) + f(upper));
+  }
   std::nth_element(values, values + middle, values + n);
   const double upper = values[middle];
   if (n % 2 == 1) return f(upper);
@@ -210,20 +286,56 @@ inline TriangulatedPoint triangulateRobust(const ProjectionMatrix* projections, 
   }
   if (used < 2) return result;
 
-  // 2. Every pair.
+  // 2. Every pair (DltSolver::kInverseIteration: in vectorised blocks, see detail::solvePairBlock()).
   int num_pairs = 0;
-  for (int a = 0; a < used; ++a) {
-    for (int b = a + 1; b < used; ++b) {
-      Eigen::Vector3d point;
-      const Eigen::Matrix4d M = workspace.normal[a] + workspace.normal[b];
-      if (detail::solveNormalMatrix(M, options.solver, point) != TriangulationStatus::kOk) continue;
-      workspace.pair_x(num_pairs) = point.x();
-      workspace.pair_y(num_pairs) = point.y();
-      workspace.pair_z(num_pairs) = point.z();
-      workspace.pair_a[num_pairs] = a;
-      workspace.pair_b[num_pairs] = b;
-      ++num_pairs;
+  if (options.solver == DltSolver::kEigenSolver) {
+    for (int a = 0; a < used; ++a) {
+      for (int b = a + 1; b < used; ++b) {
+        Eigen::Vector3d point;
+        const Eigen::Matrix4d M = workspace.normal[a] + workspace.normal[b];
+        if (detail::solveNormalMatrix(M, options.solver, point) != TriangulationStatus::kOk) continue;
+        workspace.pair_x(num_pairs) = point.x();
+        workspace.pair_y(num_pairs) = point.y();
+        workspace.pair_z(num_pairs) = point.z();
+        workspace.pair_a[num_pairs] = a;
+        workspace.pair_b[num_pairs] = b;
+        ++num_pairs;
+      }
     }
+  } else {
+    constexpr int kBlock = detail::kPairBlock;
+    constexpr int kRow[10] = {0, 1, 2, 3, 1, 2, 3, 2, 3, 3}, kCol[10] = {0, 0, 0, 0, 1, 1, 1, 2, 2, 3};
+    double m[10][kBlock], x[kBlock], y[kBlock], z[kBlock];
+    bool ok[kBlock];
+    int block_a[kBlock], block_b[kBlock];
+    int lanes = 0;
+    const auto flush = [&]() {
+      for (int l = lanes; l < kBlock; ++l) {  // pad with a copy of lane 0, ignored below
+        for (int e = 0; e < 10; ++e) m[e][l] = m[e][0];
+      }
+      detail::solvePairBlock(m, x, y, z, ok);
+      for (int l = 0; l < lanes; ++l) {
+        if (!ok[l]) continue;
+        workspace.pair_x(num_pairs) = x[l];
+        workspace.pair_y(num_pairs) = y[l];
+        workspace.pair_z(num_pairs) = z[l];
+        workspace.pair_a[num_pairs] = block_a[l];
+        workspace.pair_b[num_pairs] = block_b[l];
+        ++num_pairs;
+      }
+      lanes = 0;
+    };
+    for (int a = 0; a < used; ++a) {
+      const Eigen::Matrix4d& Na = workspace.normal[a];
+      for (int b = a + 1; b < used; ++b) {
+        const Eigen::Matrix4d& Nb = workspace.normal[b];
+        for (int e = 0; e < 10; ++e) m[e][lanes] = Na(kRow[e], kCol[e]) + Nb(kRow[e], kCol[e]);
+        block_a[lanes] = a;
+        block_b[lanes] = b;
+        if (++lanes == kBlock) flush();
+      }
+    }
+    if (lanes > 0) flush();
   }
   if (num_pairs == 0) {
     result.status = TriangulationStatus::kDegenerate;

@@ -1,0 +1,1074 @@
+// Synthetic walking: joint angles over time from the normative gait cycle, scaled to a speed, cadence, stride length
+// and step width, with impairment variants, and a pelvis placed from the planted feet so that the stance foot does
+// not skate. Also the footfalls a pressure walkway (GaitRite) would record.
+//
+// Frames: the walk is built in a local frame (X forward, Y left, Z up, floor at z = 0) and then turned and moved
+// onto a straight path in the room (world frame Z up). Units: metres, radians, seconds.
+#pragma once
+
+#include <mmc/core/error.hpp>
+#include <mmc/core/types.hpp>
+#include <mmc/kinematics.hpp>
+#include <mmc/synth/gait_cycle.hpp>
+#include <mmc/synth/gait_cycle_data.hpp>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace mmc::synth {
+
+enum class Side { Right = 0, Left = 1 };
+inline const char* toString(Side side) { return side == Side::Right ? "right" : "left"; }
+inline Side otherSide(Side side) { return side == Side::Right ? Side::Left : Side::Right; }
+
+/// Impairment variants of the kind a rehabilitation hospital sees (each on `GaitConfig::affected_side`, scaled by
+/// `GaitConfig::severity` in [0, 1]):
+/// - foot_drop: little dorsiflexion in swing (the ankle stays plantarflexed from toe off to initial contact, which
+///   becomes a flat-foot or forefoot contact), with a steppage compensation (more hip and knee flexion in swing);
+/// - stiff_knee: peak swing knee flexion reduced by up to 60 %; clearance comes from circumduction (see
+///   GaitConfig::min_toe_clearance);
+/// - hip_circumduction: hip abduction of up to 12 deg in swing, and pelvic hiking of up to 3 deg;
+/// - asymmetric_steps: the affected side's step is shorter (GaitConfig::step_asymmetry);
+/// - slow_small_steps: slow walking with short steps: speed <= 0.6 m/s (unless given), the walk ratio reduced by
+///   up to 30 %, step width up to 4 cm wider, arm swing halved.
+enum class Impairment { None, FootDrop, StiffKnee, HipCircumduction, AsymmetricSteps, SlowSmallSteps };
+
+inline const char* toString(Impairment impairment) {
+  switch (impairment) {
+    case Impairment::None: return "none";
+    case Impairment::FootDrop: return "foot_drop";
+    case Impairment::StiffKnee: return "stiff_knee";
+    case Impairment::HipCircumduction: return "hip_circumduction";
+    case Impairment::AsymmetricSteps: return "asymmetric_steps";
+    case Impairment::SlowSmallSteps: return "slow_small_steps";
+  }
+  return "?";
+}
+inline Impairment impairmentFromName(const std::string& name) {
+  for (Impairment i : {Impairment::None, Impairment::FootDrop, Impairment::StiffKnee, Impairment::HipCircumduction,
+                       Impairment::AsymmetricSteps, Impairment::SlowSmallSteps})
+    if (name == toString(i)) return i;
+  throw Error("impairment", str("unknown impairment '", name,
+                                "' (expected none, foot_drop, stiff_knee, hip_circumduction, asymmetric_steps or "
+                                "slow_small_steps)"));
+}
+
+/// The spatio-temporal parameters of a walk.
+struct GaitParameters {
+  double speed = 0.0;            ///< m/s
+  double cadence = 0.0;          ///< steps per minute
+  double stride_length = 0.0;    ///< m (two steps)
+  double step_width = 0.0;       ///< m, lateral distance between successive heels
+  double stance_fraction = 0.0;  ///< stance time / gait cycle time
+  double cycleTime() const { return 120.0 / cadence; }
+};
+
+/// Walk ratio (step length / cadence, m per step/min) of a 1.70 m adult. The walk ratio is nearly constant over
+/// walking speeds and grows with body height (Sekiya and Nagasaki 1998, Gait & Posture 7: 0.0064 m/(steps/min) on
+/// average in young adults); here it is taken proportional to stature.
+inline constexpr double kWalkRatioAt170 = 0.0064;
+
+/// Cadence and stride length for a speed (m/s) and stature (m) from the walk ratio: with v = step * cadence / 60
+/// and step = WR * cadence, step = sqrt(v * 60 * WR), cadence = step / WR. The stance fraction falls from 68 % at
+/// 0.4 m/s to 61 % at 1.4 m/s (linear; the range reported for healthy adults from slow to fast walking, e.g.
+/// Hebenstreit et al. 2015, Gait & Posture 41). `walk_ratio_factor` scales the walk ratio (shorter steps < 1).
+inline GaitParameters gaitParametersForSpeed(double speed, double stature, double step_width = 0.10,
+                                             double walk_ratio_factor = 1.0) {
+  check(speed > 0.0 && stature > 0.0, "gaitParametersForSpeed", "expected a positive speed and stature, got ", speed,
+        " m/s, ", stature, " m");
+  const double walk_ratio = kWalkRatioAt170 * stature / 1.70 * walk_ratio_factor;
+  GaitParameters p;
+  p.speed = speed;
+  const double step = std::sqrt(speed * 60.0 * walk_ratio);
+  p.cadence = step / walk_ratio;
+  p.stride_length = 2.0 * step;
+  p.step_width = step_width;
+  p.stance_fraction = std::clamp(0.68 - 0.07 * (speed - 0.4), 0.60, 0.70);
+  return p;
+}
+
+/// The knobs of the gait generator. Zero for cadence, stride length and stance fraction means "from the speed".
+struct GaitConfig {
+  double speed = 1.0;            ///< m/s (ignored when both cadence and stride_length are given)
+  double cadence = 0.0;          ///< steps/min; 0 = from speed and stature (walk ratio)
+  double stride_length = 0.0;    ///< m; 0 = from speed and stature
+  double step_width = 0.10;      ///< m, heel to heel
+  double stance_fraction = 0.0;  ///< 0 = from the speed
+  Impairment impairment = Impairment::None;
+  Side affected_side = Side::Right;
+  double severity = 1.0;          ///< 0..1
+  double step_asymmetry = 0.25;   ///< asymmetric_steps: affected step = (1 - step_asymmetry * severity) x other step
+  double min_toe_clearance = 0.01;  ///< m; swing-phase sole clearance kept by adding circumduction when needed
+  /// Fraction of double support over which the pelvis placement passes from the trailing to the leading foot.
+  double double_support_blend = 0.35;
+  /// Fraction of the trunk's oscillation the neck cancels so the head stays level and pointed forward (head
+  /// stabilisation in space during walking, Pozzo, Berthoz and Lefort 1990, Exp Brain Res 82).
+  double head_stabilisation = 0.7;
+};
+
+/// One footfall as a walkway records it: the side, heel-strike and toe-off times (s from the start of the walk) and
+/// the heel and toe contact points on the floor (world frame, m, z = 0). `heel` is the posterior heel point under
+/// the calcaneus origin; for a forefoot contact it is where the heel comes down (or, if it never does, the heel
+/// point's floor projection at its lowest).
+struct Footfall {
+  Side side = Side::Right;
+  double heel_strike_time = 0.0;
+  double toe_off_time = 0.0;
+  Eigen::Vector3d heel = Eigen::Vector3d::Zero();
+  Eigen::Vector3d toe = Eigen::Vector3d::Zero();
+  bool heel_first = true;  ///< initial contact with the heel (false: forefoot or flat foot first)
+};
+
+/// A straight path in the room: the pelvis moves from `start` (at time 0) towards `end` (floor coordinates, m).
+struct WalkPath {
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();
+  Eigen::Vector2d end = Eigen::Vector2d::UnitX();
+  double length() const { return (end - start).norm(); }
+  double heading() const { return std::atan2(end.y() - start.y(), end.x() - start.x()); }
+};
+
+/// A generated walk: the model's coordinates at `fps`, the footfalls (world frame), and what was asked for and
+/// what came out (measured on the walk's steady state).
+struct Walk {
+  Motion motion;                     ///< model coordinates (radians, metres), world frame
+  std::vector<Footfall> footfalls;   ///< those whose heel strike lies within the walk, in time order
+  GaitParameters requested;
+  GaitParameters achieved;
+  double step_length_right = 0.0;    ///< m, achieved (right heel ahead of the previous left heel)
+  double step_length_left = 0.0;
+  double min_toe_clearance[2] = {0.0, 0.0};  ///< m, achieved, right and left
+  double heading = 0.0;              ///< rad, direction of progression in the world (about +Z from +X)
+  // The generator's solved knobs (for the record).
+  double amplitude_scale = 1.0;      ///< sagittal amplitude factor that gives the stride length
+  double abduction_offset = 0.0;     ///< rad of hip abduction added to both hips for the step width
+  double flexion_asymmetry = 0.0;    ///< rad of hip flexion added on the right, removed on the left
+  double circumduction[2] = {0.0, 0.0};  ///< rad of swing-phase hip abduction added for clearance
+};
+
+namespace detail {
+
+inline double smoothstep(double x) {
+  if (x <= 0.0) return 0.0;
+  if (x >= 1.0) return 1.0;
+  return x * x * (3.0 - 2.0 * x);
+}
+inline double fractional(double x) { return x - std::floor(x); }
+
+/// A smooth window over the periodic phase interval [from, to] (cycles, to may exceed from + 1 is not allowed),
+/// rising and falling over `ramp`: 1 inside, 0 outside.
+inline double phaseWindow(double phase, double from, double to, double ramp) {
+  const double length = to - from;
+  const double u = fractional(phase - from + ramp);  // 0 at from - ramp
+  const double x = u - ramp;                         // position relative to `from`
+  if (x < -ramp || x > length + ramp) return 0.0;
+  return smoothstep((x + ramp) / ramp) * smoothstep((length + ramp - x) / ramp);
+}
+
+/// Rearfoot inversion (+) / eversion (-) over the cycle (deg at phase %, heel strike at 0): slightly inverted at
+/// contact, eversion of about 5 deg through loading response and midstance, inversion of about 5 deg at push-off,
+/// near neutral in swing: the pattern reported for healthy adults (e.g. Cornwall and McPoil 1999, J Am Podiatr Med
+/// Assoc 89; Moseley et al. 1996). A shape, not a fit to one data set; the amplitude is approximate.
+inline const FourierCurve& subtalarCurve() {
+  static const FourierCurve curve = [] {
+    const double points[][2] = {{0, 2},   {5, -1},  {12, -4}, {20, -4.5}, {30, -3.5}, {40, -2}, {50, 1},
+                                {58, 4},  {62, 5},  {70, 3},  {80, 1},    {90, 1},    {95, 1.5}};
+    std::vector<double> phase, value;
+    for (const auto& p : points) {
+      phase.push_back(p[0] / 100.0);
+      value.push_back(p[1] * kTwoPi / 360.0);
+    }
+    return fitFourierCurve(phase, value, 4);
+  }();
+  return curve;
+}
+
+/// A periodic table over the phase (cycles), evaluated with Catmull-Rom interpolation (C1).
+struct PhaseTable {
+  std::vector<double> values;  ///< at phases k / size()
+  double evaluate(double phase) const {
+    const int n = static_cast<int>(values.size());
+    if (n == 0) return 0.0;
+    const double x = fractional(phase) * n;
+    const int i = static_cast<int>(std::floor(x)) % n;
+    const double u = x - std::floor(x);
+    const double p0 = values[(i + n - 1) % n], p1 = values[i], p2 = values[(i + 1) % n], p3 = values[(i + 2) % n];
+    return p1 + 0.5 * u * (p2 - p0 + u * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3 + u * (3.0 * (p1 - p2) + p3 - p0)));
+  }
+};
+
+/// Knobs the generator solves for.
+struct PatternKnobs {
+  double amplitude = 1.0;
+  double abduction = 0.0;
+  double flexion_asymmetry = 0.0;
+  std::array<double, 2> circumduction = {0.0, 0.0};
+  /// Hip rotation added over each side's stance (by the side's own phase) so that the planted foot keeps its
+  /// heading; see stanceYawCorrection().
+  std::array<PhaseTable, 2> hip_rotation_correction;
+};
+
+/// The joint angles of the walk as a function of time (all model coordinates but the pelvis translations, which
+/// the Walker places), walking along +X of the local frame. Right heel strike nominally at t = n * period.
+class GaitPattern {
+ public:
+  GaitPattern(const kinematics::Model<double>& model, const GaitCycle& cycle, const GaitParameters& parameters,
+              const GaitConfig& config, const PatternKnobs& knobs)
+      : cycle_(cycle), parameters_(parameters), config_(config), knobs_(knobs), num_coordinates_(model.numCoordinates()) {
+    period_ = parameters.cycleTime();
+    // Phase warp psi = phi + alpha sin(2 pi phi) / (2 pi): keeps heel strikes at 0 and 1/2 and moves toe off from
+    // the cycle's to the requested stance fraction.
+    const double s = std::clamp(parameters.stance_fraction, 0.57, 0.72);
+    warp_alpha_ = (cycle.toe_off_phase - s) * kTwoPi / std::sin(kTwoPi * s);
+    auto find = [&](const std::string& name) {
+      const int c = model.findCoordinate(name);
+      check(c >= 0, "GaitPattern", "the model has no coordinate '", name, "'");
+      return c;
+    };
+    for (int side = 0; side < 2; ++side) {
+      const std::string suffix = side == 0 ? "_r" : "_l";
+      Leg& leg = legs_[side];
+      leg.hip_flexion = find("hip_flexion" + suffix);
+      leg.hip_adduction = find("hip_adduction" + suffix);
+      leg.hip_rotation = find("hip_rotation" + suffix);
+      leg.knee = find("knee_angle" + suffix);
+      leg.ankle = find("ankle_angle" + suffix);
+      leg.subtalar = find("subtalar_angle" + suffix);
+      leg.mtp = find("mtp_angle" + suffix);
+      leg.arm = {find("arm_flex" + suffix), find("arm_add" + suffix), find("arm_rot" + suffix),
+                 find("elbow_flex" + suffix), find("pro_sup" + suffix)};
+    }
+    for (const std::string& name : measuredAxialCoordinates()) axial_.push_back(find(name));
+    neck_ = {find("neck_flexion"), find("neck_bending"), find("neck_rotation")};
+    auto curve = [&](const std::string& name) {
+      const FourierCurve* f = cycle.findRight(name);
+      check(f != nullptr, "GaitPattern", "the gait cycle has no curve for '", name, "'");
+      return f;
+    };
+    hip_flexion_ = curve("hip_flexion_r");
+    hip_adduction_ = curve("hip_adduction_r");
+    hip_rotation_ = curve("hip_rotation_r");
+    knee_ = curve("knee_angle_r");
+    ankle_ = curve("ankle_angle_r");
+    arm_ = {curve("arm_flex_r"), curve("arm_add_r"), curve("arm_rot_r"), curve("elbow_flex_r"), curve("pro_sup_r")};
+    knee_min_ = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 1000; ++i) knee_min_ = std::min(knee_min_, knee_->evaluate(i / 1000.0));
+    for (const std::string& name : measuredAxialCoordinates()) {
+      const FourierCurve* f = cycle.findAxial(name);
+      check(f != nullptr, "GaitPattern", "the gait cycle has no curve for '", name, "'");
+      axial_curves_.push_back(f);
+    }
+    arm_swing_ = config.impairment == Impairment::SlowSmallSteps ? 1.0 - 0.5 * config.severity : 1.0;
+  }
+
+  double period() const { return period_; }
+  /// Phase (cycles) of a side at time t: right heel strike at integers, left at half-integers (right phase - 1/2).
+  double phase(Side side, double t) const { return t / period_ - (side == Side::Left ? 0.5 : 0.0); }
+  /// The warped phase at which the cycle's curves are evaluated.
+  double warped(double phase) const { return phase + warp_alpha_ * std::sin(kTwoPi * phase) / kTwoPi; }
+  /// Nominal toe-off phase (cycles after heel strike).
+  double stanceFraction() const { return std::clamp(parameters_.stance_fraction, 0.57, 0.72); }
+
+  /// Fills q (model.numCoordinates()) at time t; pelvis translations are set to 0. `with_neck` adds the head
+  /// stabilisation (not needed to place the feet).
+  void coordinates(double t, double* q, bool with_neck = true) const {
+    for (int c = 0; c < num_coordinates_; ++c) q[c] = 0.0;
+    const double A = knobs_.amplitude, K = 1.0 + 0.5 * (knobs_.amplitude - 1.0);
+    const double deg = kTwoPi / 360.0;
+    const double sev = std::clamp(config_.severity, 0.0, 1.0);
+    for (int side = 0; side < 2; ++side) {
+      const Side s = static_cast<Side>(side);
+      const double psi = warped(phase(s, t));
+      const Leg& leg = legs_[side];
+      const bool affected = s == config_.affected_side;
+      // Swing of the normative cycle: toe off at cycle.toe_off_phase to heel strike at 1.
+      const double swing = detail::phaseWindow(psi, cycle_.toe_off_phase + 0.02, 0.98, 0.05);
+      const double sign = side == 0 ? 1.0 : -1.0;
+      double hip = hip_flexion_->mean + A * (hip_flexion_->evaluate(psi) - hip_flexion_->mean) +
+                   sign * knobs_.flexion_asymmetry;
+      double adduction = hip_adduction_->evaluate(psi) - knobs_.abduction - knobs_.circumduction[side] * swing;
+      double knee = knee_min_ + K * (knee_->evaluate(psi) - knee_min_);
+      double ankle = ankle_->mean + K * (ankle_->evaluate(psi) - ankle_->mean);
+      if (affected) {
+        switch (config_.impairment) {
+          case Impairment::FootDrop: {
+            // From just after toe off through initial contact into loading response.
+            const double drop = detail::phaseWindow(psi, cycle_.toe_off_phase + 0.04, 1.12, 0.05);
+            ankle = (1.0 - sev * drop) * ankle + sev * drop * (-15.0 * deg);
+            hip += sev * swing * 8.0 * deg;
+            knee += sev * swing * 12.0 * deg;
+            break;
+          }
+          case Impairment::StiffKnee:
+            knee = knee_min_ + (1.0 - 0.6 * sev * swing) * (knee - knee_min_);
+            break;
+          case Impairment::HipCircumduction:
+            adduction -= sev * swing * 12.0 * deg;
+            break;
+          default:
+            break;
+        }
+      }
+      q[leg.hip_flexion] = hip;
+      q[leg.hip_adduction] = adduction;
+      q[leg.hip_rotation] = hip_rotation_->evaluate(psi) + knobs_.hip_rotation_correction[side].evaluate(phase(s, t));
+      q[leg.knee] = std::max(0.0, knee);
+      q[leg.ankle] = ankle;
+      q[leg.subtalar] = subtalarCurve().evaluate(psi);
+      q[leg.mtp] = 0.0;
+      for (int j = 0; j < 5; ++j) {
+        const FourierCurve& f = *arm_[j];
+        const double gain = (j == 0 ? A : 1.0) * arm_swing_;
+        q[leg.arm[j]] = f.mean + gain * (f.evaluate(psi) - f.mean);
+      }
+    }
+    // Axial: pelvis and lumbar on the right phase (unwarped: their events are both heel strikes).
+    const double phi = phase(Side::Right, t);
+    double trunk_deviation[3] = {0.0, 0.0, 0.0};  // about the tilt, list and rotation axes
+    for (std::size_t i = 0; i < axial_.size(); ++i) {
+      const FourierCurve& f = *axial_curves_[i];
+      double value = f.evaluate(phi);
+      if (i == 2) value *= A;  // pelvis rotation grows with the step
+      q[axial_[i]] = value;
+      trunk_deviation[i % 3] += value - f.mean;
+    }
+    // Hiking: the pelvis rises on a side in its swing (pelvis_list is about world +X: positive lowers the right
+    // side), by 3 deg with circumduction as an impairment and by a quarter of the clearance circumduction.
+    for (int side = 0; side < 2; ++side) {
+      const Side s = static_cast<Side>(side);
+      double hike = 0.25 * knobs_.circumduction[side];
+      if (config_.impairment == Impairment::HipCircumduction && s == config_.affected_side) hike += sev * 3.0 * deg;
+      if (hike == 0.0) continue;
+      const double swing = detail::phaseWindow(warped(phase(s, t)), cycle_.toe_off_phase + 0.02, 0.98, 0.05);
+      q[axial_[1]] += (s == Side::Right ? -1.0 : 1.0) * swing * hike;
+    }
+    if (with_neck) {
+      const double k = config_.head_stabilisation;
+      for (int j = 0; j < 3; ++j) q[neck_[j]] = -k * trunk_deviation[j];
+    }
+  }
+
+ private:
+  struct Leg {
+    int hip_flexion = -1, hip_adduction = -1, hip_rotation = -1, knee = -1, ankle = -1, subtalar = -1, mtp = -1;
+    std::array<int, 5> arm = {-1, -1, -1, -1, -1};
+  };
+  const GaitCycle& cycle_;
+  GaitParameters parameters_;
+  GaitConfig config_;
+  PatternKnobs knobs_;
+  int num_coordinates_ = 0;
+  double period_ = 1.0;
+  double warp_alpha_ = 0.0;
+  std::array<Leg, 2> legs_;
+  std::vector<int> axial_;
+  std::array<int, 3> neck_ = {-1, -1, -1};
+  const FourierCurve *hip_flexion_ = nullptr, *hip_adduction_ = nullptr, *hip_rotation_ = nullptr, *knee_ = nullptr,
+                     *ankle_ = nullptr;
+  std::array<const FourierCurve*, 5> arm_ = {};
+  std::vector<const FourierCurve*> axial_curves_;
+  double knee_min_ = 0.0;
+  double arm_swing_ = 1.0;
+};
+
+/// The two contact points of each foot on the calcaneus body: the heel (under the calcaneus origin) and the ball of
+/// the foot (under the metatarsophalangeal joint, the toes' origin), both on the floor in the model's default pose.
+/// Offsets in the calcaneus frame before scaling.
+struct FootGeometry {
+  std::array<int, 2> calcn = {-1, -1};
+  std::array<std::array<Eigen::Vector3d, 2>, 2> offset;  ///< [side][0 heel, 1 toe]
+
+  explicit FootGeometry(const kinematics::Model<double>& model) {
+    kinematics::Data<double> data(model);
+    const Eigen::VectorXd q = model.defaultCoordinates();
+    kinematics::forwardKinematics(model, data, q.data());
+    for (int side = 0; side < 2; ++side) {
+      const std::string suffix = side == 0 ? "_r" : "_l";
+      calcn[side] = model.findBody("calcn" + suffix);
+      const int toes = model.findBody("toes" + suffix);
+      check(calcn[side] >= 0 && toes >= 0, "FootGeometry", "the model has no calcn", suffix, " or toes", suffix, " body");
+      const auto& pose = data.world_from_body[calcn[side]];
+      Eigen::Vector3d heel = pose.t, toe = data.world_from_body[toes].t;
+      heel.z() = 0.0;
+      toe.z() = 0.0;
+      // The default pose stands on the floor z = 0 (pelvis_ty default): the lowest sole point.
+      offset[side][0] = pose.R.transpose() * (heel - pose.t);
+      offset[side][1] = pose.R.transpose() * (toe - pose.t);
+    }
+  }
+};
+
+/// The heading (yaw about +Z, rad) of each foot's calcaneus long axis at time t, for the pattern's angles.
+inline std::array<double, 2> footYaw(const kinematics::Model<double>& model, kinematics::Data<double>& data,
+                                     const FootGeometry& feet, const double* group_scales, const GaitPattern& pattern,
+                                     double t, Eigen::VectorXd& q) {
+  pattern.coordinates(t, q.data(), false);
+  kinematics::forwardKinematics(model, data, q.data(), group_scales);
+  std::array<double, 2> yaw;
+  for (int side = 0; side < 2; ++side) {
+    const Eigen::Vector3d x = data.world_from_body[feet.calcn[side]].R.col(0);
+    yaw[side] = std::atan2(x.y(), x.x());
+  }
+  return yaw;
+}
+
+/// The hip-rotation correction that keeps a planted foot's heading constant: the measured cycle's foot turns by a
+/// few degrees about the vertical during stance (a rigid model foot on curves from another body), which would spin
+/// the foot about its contact point on the floor. Over each side's stance (by its phase: in from heel strike over
+/// 12 % of the cycle, out from toe off over 10 %) the hip rotation is changed by (mean stance heading - heading) /
+/// (d heading / d hip rotation), two fixed-point rounds on 128 phase samples.
+inline std::array<PhaseTable, 2> stanceYawCorrection(const kinematics::Model<double>& model, const FootGeometry& feet,
+                                                     const double* group_scales, const GaitCycle& cycle,
+                                                     const GaitParameters& parameters, const GaitConfig& config,
+                                                     PatternKnobs knobs) {
+  constexpr int kSamples = 128;
+  kinematics::Data<double> data(model);
+  Eigen::VectorXd q(model.numCoordinates());
+  std::array<PhaseTable, 2> correction;
+  for (int side = 0; side < 2; ++side) correction[side].values.assign(kSamples, 0.0);
+  for (int round = 0; round < 2; ++round) {
+    knobs.hip_rotation_correction = correction;
+    const GaitPattern pattern(model, cycle, parameters, config, knobs);
+    const double T = pattern.period(), stance = pattern.stanceFraction();
+    PatternKnobs nudged = knobs;
+    constexpr double kNudge = 0.01;
+    for (int side = 0; side < 2; ++side) {
+      nudged.hip_rotation_correction[side].values.assign(kSamples, 0.0);
+      for (int k = 0; k < kSamples; ++k) nudged.hip_rotation_correction[side].values[k] = correction[side].values[k] + kNudge;
+    }
+    const GaitPattern nudged_pattern(model, cycle, parameters, config, nudged);
+    for (int side = 0; side < 2; ++side) {
+      std::vector<double> yaw(kSamples), gain(kSamples), weight(kSamples);
+      double sum = 0.0, sum_weight = 0.0;
+      for (int k = 0; k < kSamples; ++k) {
+        const double phase = static_cast<double>(k) / kSamples;
+        const double t = (phase + (side == 1 ? 0.5 : 0.0)) * T;
+        yaw[k] = footYaw(model, data, feet, group_scales, pattern, t, q)[side];
+        const double yaw_nudged = footYaw(model, data, feet, group_scales, nudged_pattern, t, q)[side];
+        gain[k] = (yaw_nudged - yaw[k]) / kNudge;
+        weight[k] = smoothstep(phase / 0.12) * (1.0 - smoothstep((phase - stance) / 0.10));
+        if (phase >= 0.12 && phase <= stance) {
+          sum += yaw[k];
+          sum_weight += 1.0;
+        }
+      }
+      const double mean = sum_weight > 0.0 ? sum / sum_weight : 0.0;
+      for (int k = 0; k < kSamples; ++k) {
+        const double g = std::abs(gain[k]) > 0.2 ? gain[k] : (gain[k] >= 0.0 ? 0.2 : -0.2);
+        correction[side].values[k] += weight[k] * (mean - yaw[k]) / g;
+      }
+    }
+  }
+  return correction;
+}
+
+/// Places the pelvis over time from the planted feet and finds the gait events. Each stance foot is planted at one
+/// contact point at a time (the lower of heel and ball, which gives a heel-to-toe roll); while one foot stands the
+/// pelvis translation is exactly the one that keeps its contact point where it landed; in double support the
+/// placement passes from the trailing to the leading foot. Heel strike is the moment the swing foot's lower contact
+/// point reaches the floor, toe off the stance fraction of the nominal cycle.
+class Walker {
+ public:
+  struct Contact {
+    double start = 0.0;
+    int point = 0;  ///< 0 heel, 1 toe
+    Eigen::Vector3d world = Eigen::Vector3d::Zero();
+  };
+  struct Stance {
+    double heel_strike = 0.0;
+    double toe_off = std::numeric_limits<double>::infinity();
+    std::vector<Contact> contacts;
+  };
+
+  Walker(const kinematics::Model<double>& model, const FootGeometry& feet, const double* group_scales,
+         const GaitPattern& pattern, double blend)
+      : model_(model), feet_(feet), group_scales_(group_scales), pattern_(pattern), blend_(blend), data_(model),
+        q_(model.numCoordinates()) {}
+
+  const GaitPattern& pattern() const { return pattern_; }
+  const std::vector<Stance>& stances(Side side) const { return stances_[static_cast<int>(side)]; }
+
+  /// Contact points [side][heel, toe] at time t with the pelvis translation 0 (world = this + pelvis translation).
+  std::array<std::array<Eigen::Vector3d, 2>, 2> contactPoints(double t) const {
+    pattern_.coordinates(t, q_.data(), false);
+    kinematics::forwardKinematics(model_, data_, q_.data(), group_scales_);
+    std::array<std::array<Eigen::Vector3d, 2>, 2> c;
+    for (int side = 0; side < 2; ++side) {
+      const int b = feet_.calcn[side];
+      const auto& pose = data_.world_from_body[b];
+      for (int k = 0; k < 2; ++k) c[side][k] = pose.R * feet_.offset[side][k].cwiseProduct(data_.body_scale[b]) + pose.t;
+    }
+    return c;
+  }
+
+  /// The world pelvis translation at t (after simulate() covered t).
+  Eigen::Vector3d pelvisTranslation(double t) const { return placement(t, contactPoints(t)); }
+
+  /// Time at which simulate() starts: right midstance of the first cycle (a quarter cycle after its heel strike).
+  double beginTime() const { return 0.25 * pattern_.period(); }
+
+  /// Builds the stance timeline over [beginTime(), t_end]. It starts in right midstance: the right foot planted on
+  /// its lower contact point below the pelvis (x = y = 0), the left foot in swing.
+  void simulate(double t_end) {
+    const double T = pattern_.period();
+    const double h = T / 120.0;
+    const double t_begin = beginTime();
+    for (auto& s : stances_) s.clear();
+    {
+      const auto c = contactPoints(t_begin);
+      Stance right;
+      right.heel_strike = 0.0;
+      right.toe_off = pattern_.stanceFraction() * T;
+      Contact contact;
+      contact.start = t_begin;
+      contact.point = c[0][0].z() <= c[0][1].z() ? 0 : 1;
+      contact.world = c[0][contact.point];
+      contact.world.z() = 0.0;
+      right.contacts.push_back(contact);
+      stances_[0].push_back(right);
+      in_stance_[0] = true;
+      in_stance_[1] = false;
+      last_toe_off_[1] = (pattern_.stanceFraction() - 0.5) * T;
+    }
+    double t = t_begin;
+    while (t < t_end) {
+      const double t_next = std::min(t + h, t_end);
+      // Scheduled events: toe off of a stance foot whose other foot stands.
+      double event_time = std::numeric_limits<double>::infinity();
+      int event_kind = -1, event_side = -1;
+      for (int side = 0; side < 2; ++side) {
+        if (!in_stance_[side] || !in_stance_[1 - side]) continue;
+        const double to = stances_[side].back().toe_off;
+        if (to > t && to <= t_next && to < event_time) {
+          event_time = to;
+          event_kind = 0;
+          event_side = side;
+        }
+      }
+      // Forced heel strike when the swing foot has not reached the floor late in its window.
+      for (int side = 0; side < 2; ++side) {
+        if (in_stance_[side]) continue;
+        const double latest = nominalHeelStrike(static_cast<Side>(side), last_toe_off_[side] + 0.2 * T) + 0.1 * T;
+        if (latest > t && latest <= t_next && latest < event_time) {
+          event_time = latest;
+          event_kind = 3;
+          event_side = side;
+        }
+      }
+      // Crossings: the swing foot's lower point reaching the floor; a stance foot's other point going below.
+      auto crossings = [&](double time) {
+        const auto c = contactPoints(time);
+        const Eigen::Vector3d p = placement(time, c);
+        std::array<double, 4> f;
+        for (int side = 0; side < 2; ++side) {
+          if (in_stance_[side]) {
+            const int anchor = stances_[side].back().contacts.back().point;
+            f[side] = c[side][1 - anchor].z() - c[side][anchor].z();  // < 0: roll onto the other point
+            f[2 + side] = 1.0;
+          } else {
+            f[side] = 1.0;
+            f[2 + side] = heelStrikeAllowed(side, time) ? std::min(c[side][0].z(), c[side][1].z()) + p.z() : 1.0;
+          }
+        }
+        return f;
+      };
+      const auto f0 = crossings(t), f1 = crossings(t_next);
+      for (int i = 0; i < 4; ++i) {
+        if (!(f0[i] >= 0.0 && f1[i] < 0.0)) continue;
+        double lo = t, hi = t_next;
+        for (int iteration = 0; iteration < 60 && hi - lo > 1e-12; ++iteration) {
+          const double mid = 0.5 * (lo + hi);
+          (crossings(mid)[i] < 0.0 ? hi : lo) = mid;
+        }
+        if (hi < event_time) {
+          event_time = hi;
+          event_kind = i < 2 ? 1 : 2;
+          event_side = i % 2;
+        }
+      }
+      if (event_kind < 0) {
+        t = t_next;
+        continue;
+      }
+      applyEvent(event_kind, event_side, event_time);
+      t = event_time;
+    }
+  }
+
+  /// The pelvis translation for contact points `c` at time t from the stance timeline.
+  Eigen::Vector3d placement(double t, const std::array<std::array<Eigen::Vector3d, 2>, 2>& c) const {
+    const Stance* active[2] = {nullptr, nullptr};
+    for (int side = 0; side < 2; ++side) active[side] = activeStance(side, t);
+    Eigen::Vector3d p[2];
+    for (int side = 0; side < 2; ++side) {
+      if (!active[side]) continue;
+      const Contact& contact = activeContact(*active[side], t);
+      p[side] = contact.world - c[side][contact.point];
+    }
+    if (active[0] && active[1]) {
+      const int lead = active[0]->heel_strike >= active[1]->heel_strike ? 0 : 1;
+      const Stance& leading = *active[lead];
+      const Stance& trailing = *active[1 - lead];
+      const double duration = std::max(1e-9, blend_ * (trailing.toe_off - leading.heel_strike));
+      const double w = smoothstep((t - leading.heel_strike) / duration);
+      return w * p[lead] + (1.0 - w) * p[1 - lead];
+    }
+    if (active[0]) return p[0];
+    if (active[1]) return p[1];
+    // Before the first or after the last stance (not reached in a simulated interval): the nearest stance.
+    int best = -1;
+    double best_gap = std::numeric_limits<double>::infinity();
+    for (int side = 0; side < 2; ++side) {
+      for (const Stance& s : stances_[side]) {
+        const double gap = t < s.heel_strike ? s.heel_strike - t : (t > s.toe_off ? t - s.toe_off : 0.0);
+        if (gap < best_gap) {
+          best_gap = gap;
+          best = side;
+          active[side] = &s;
+        }
+      }
+    }
+    check(best >= 0, "Walker", "no stance simulated");
+    const Contact& contact = t < active[best]->heel_strike ? active[best]->contacts.front() : active[best]->contacts.back();
+    return contact.world - c[best][contact.point];
+  }
+
+ private:
+  double nominalHeelStrike(Side side, double after) const {
+    const double T = pattern_.period();
+    const double offset = side == Side::Left ? 0.5 * T : 0.0;
+    return std::ceil((after - offset) / T) * T + offset;
+  }
+  bool heelStrikeAllowed(int side, double t) const {
+    const double T = pattern_.period();
+    const double nominal = nominalHeelStrike(static_cast<Side>(side), last_toe_off_[side] + 0.2 * T);
+    return t >= last_toe_off_[side] + 0.2 * T && t >= nominal - 0.2 * T;
+  }
+  const Stance* activeStance(int side, double t) const {
+    const std::vector<Stance>& list = stances_[side];
+    for (auto it = list.rbegin(); it != list.rend(); ++it) {
+      if (it->heel_strike <= t && t < it->toe_off) return &*it;
+      if (it->heel_strike <= t) break;
+    }
+    return nullptr;
+  }
+  static const Contact& activeContact(const Stance& stance, double t) {
+    for (auto it = stance.contacts.rbegin(); it != stance.contacts.rend(); ++it)
+      if (it->start <= t) return *it;
+    return stance.contacts.front();
+  }
+
+  void applyEvent(int kind, int side, double t) {
+    const double T = pattern_.period();
+    const auto c = contactPoints(t);
+    const Eigen::Vector3d p = placement(t, c);
+    if (kind == 0) {  // toe off
+      stances_[side].back().toe_off = t;
+      in_stance_[side] = false;
+      last_toe_off_[side] = t;
+    } else if (kind == 1) {  // roll onto the other contact point, where it is now
+      Stance& stance = stances_[side].back();
+      Contact contact;
+      contact.start = t;
+      contact.point = 1 - stance.contacts.back().point;
+      contact.world = c[side][contact.point] + p;
+      stance.contacts.push_back(contact);
+    } else {  // heel strike (2: reached the floor, 3: forced)
+      Stance stance;
+      stance.heel_strike = t;
+      const double nominal = nominalHeelStrike(static_cast<Side>(side), last_toe_off_[side] + 0.2 * T);
+      stance.toe_off = nominal + pattern_.stanceFraction() * T;
+      Contact contact;
+      contact.start = t;
+      contact.point = c[side][0].z() <= c[side][1].z() ? 0 : 1;
+      contact.world = c[side][contact.point] + p;
+      contact.world.z() = 0.0;
+      stance.contacts.push_back(contact);
+      stances_[side].push_back(stance);
+      in_stance_[side] = true;
+      // The other foot leaves no earlier than a short double support after this contact.
+      Stance& other = stances_[1 - side].back();
+      if (in_stance_[1 - side]) other.toe_off = std::max(other.toe_off, t + 0.03 * T);
+    }
+  }
+
+  const kinematics::Model<double>& model_;
+  const FootGeometry& feet_;
+  const double* group_scales_;
+  const GaitPattern& pattern_;
+  double blend_;
+  mutable kinematics::Data<double> data_;
+  mutable Eigen::VectorXd q_;
+  std::array<std::vector<Stance>, 2> stances_;
+  bool in_stance_[2] = {false, false};
+  double last_toe_off_[2] = {0.0, 0.0};
+};
+
+/// Footfalls of a simulated walker (local frame), each with its heel and toe floor points.
+inline std::vector<Footfall> footfallsOf(const Walker& walker) {
+  std::vector<Footfall> result;
+  for (int side = 0; side < 2; ++side) {
+    for (const Walker::Stance& stance : walker.stances(static_cast<Side>(side))) {
+      Footfall f;
+      f.side = static_cast<Side>(side);
+      f.heel_strike_time = stance.heel_strike;
+      f.toe_off_time = stance.toe_off;
+      f.heel_first = !stance.contacts.empty() && stance.contacts.front().point == 0;
+      bool have_heel = false, have_toe = false;
+      for (const Walker::Contact& c : stance.contacts) {
+        if (c.point == 0 && !have_heel) {
+          f.heel = c.world;
+          have_heel = true;
+        }
+        if (c.point == 1 && !have_toe) {
+          f.toe = c.world;
+          have_toe = true;
+        }
+      }
+      if (!have_heel || !have_toe) {
+        // The point that never touched: its floor projection at its lowest during stance.
+        const double end = std::isfinite(stance.toe_off) ? stance.toe_off : stance.heel_strike + 0.3;
+        double lowest = std::numeric_limits<double>::infinity();
+        for (int i = 0; i <= 40; ++i) {
+          const double t = stance.heel_strike + (end - stance.heel_strike) * i / 40.0;
+          const auto c = walker.contactPoints(t);
+          const Eigen::Vector3d p = walker.placement(t, c);
+          const int k = have_heel ? 1 : 0;
+          const Eigen::Vector3d w = c[side][k] + p;
+          if (w.z() < lowest) {
+            lowest = w.z();
+            (k == 0 ? f.heel : f.toe) = Eigen::Vector3d(w.x(), w.y(), 0.0);
+          }
+        }
+      }
+      result.push_back(f);
+    }
+  }
+  std::sort(result.begin(), result.end(),
+            [](const Footfall& a, const Footfall& b) { return a.heel_strike_time < b.heel_strike_time; });
+  return result;
+}
+
+/// Steady-state spatial parameters of footfalls along +X (local frame): mean stride, step lengths per side (the
+/// side's heel ahead of the previous contralateral heel), step width (lateral heel-to-heel distance) and the
+/// direction of progression (mean stride vector).
+struct StepSummary {
+  double stride = 0.0, step[2] = {0.0, 0.0}, width = 0.0;
+  Eigen::Vector2d direction = Eigen::Vector2d::UnitX();
+  int count = 0;
+};
+inline StepSummary summarizeSteps(const std::vector<Footfall>& footfalls, double t_from) {
+  StepSummary s;
+  double stride_sum = 0.0, step_sum[2] = {0.0, 0.0}, width_sum = 0.0;
+  int strides = 0, steps[2] = {0, 0};
+  Eigen::Vector2d direction_sum = Eigen::Vector2d::Zero();
+  for (std::size_t i = 1; i < footfalls.size(); ++i) {
+    const Footfall& f = footfalls[i];
+    if (f.heel_strike_time < t_from) continue;
+    const Footfall& previous = footfalls[i - 1];
+    if (previous.side != f.side) {
+      const int side = static_cast<int>(f.side);
+      step_sum[side] += f.heel.x() - previous.heel.x();
+      ++steps[side];
+      width_sum += std::abs(f.heel.y() - previous.heel.y());
+    }
+    for (std::size_t j = i - 1; j-- > 0;) {
+      if (footfalls[j].side == f.side) {
+        const Eigen::Vector2d d = (f.heel - footfalls[j].heel).head<2>();
+        stride_sum += d.norm();
+        direction_sum += d;
+        ++strides;
+        break;
+      }
+    }
+  }
+  if (strides > 0) s.stride = stride_sum / strides;
+  for (int k = 0; k < 2; ++k)
+    if (steps[k] > 0) s.step[k] = step_sum[k] / steps[k];
+  if (steps[0] + steps[1] > 0) s.width = width_sum / (steps[0] + steps[1]);
+  if (direction_sum.norm() > 0.0) s.direction = direction_sum.normalized();
+  s.count = strides;
+  return s;
+}
+
+/// Minimum height of the swing foot's contact points over the middle of each swing (m), per side, t >= t_from.
+inline std::array<double, 2> swingClearance(const Walker& walker, double t_from) {
+  std::array<double, 2> clearance = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  for (int side = 0; side < 2; ++side) {
+    const auto& list = walker.stances(static_cast<Side>(side));
+    for (std::size_t i = 0; i + 1 < list.size(); ++i) {
+      const double a = list[i].toe_off, b = list[i + 1].heel_strike;
+      if (!std::isfinite(a) || a < t_from) continue;
+      for (int k = 1; k < 24; ++k) {
+        const double t = a + (b - a) * (0.15 + 0.7 * k / 24.0);
+        const auto c = walker.contactPoints(t);
+        const Eigen::Vector3d p = walker.placement(t, c);
+        clearance[side] = std::min({clearance[side], c[side][0].z() + p.z(), c[side][1].z() + p.z()});
+      }
+    }
+  }
+  return clearance;
+}
+
+/// Rotation matrices in OpenSim's ground frame (Y up) for the pelvis joint: R = Rz(tilt) Rx(list) Ry(rotation).
+inline Eigen::Matrix3d pelvisRotationYUp(double tilt, double list, double rotation) {
+  return (Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(list, Eigen::Vector3d::UnitX()) *
+          Eigen::AngleAxisd(rotation, Eigen::Vector3d::UnitY()))
+      .toRotationMatrix();
+}
+/// The (tilt, list, rotation) of R = Rz(tilt) Rx(list) Ry(rotation).
+inline Eigen::Vector3d pelvisAnglesYUp(const Eigen::Matrix3d& R) {
+  const double list = std::asin(std::clamp(R(2, 1), -1.0, 1.0));
+  const double tilt = std::atan2(-R(0, 1), R(1, 1));
+  const double rotation = std::atan2(-R(2, 0), R(2, 2));
+  return {tilt, list, rotation};
+}
+
+}  // namespace detail
+
+/// The floor contact points of the feet that the walk plants (see detail::FootGeometry): heel (under the calcaneus
+/// origin) and ball (under the metatarsophalangeal joint) of each foot, world frame (m), for coordinates q.
+class FootContacts {
+ public:
+  explicit FootContacts(const kinematics::Model<double>& model) : model_(model), feet_(model), data_(model) {}
+  /// [side][0 heel, 1 ball] for coordinates q (model.numCoordinates()) and group scales (nullptr: unscaled).
+  std::array<std::array<Eigen::Vector3d, 2>, 2> operator()(const double* q, const double* group_scales = nullptr) {
+    kinematics::forwardKinematics(model_, data_, q, group_scales);
+    std::array<std::array<Eigen::Vector3d, 2>, 2> c;
+    for (int side = 0; side < 2; ++side) {
+      const int b = feet_.calcn[side];
+      const auto& pose = data_.world_from_body[b];
+      for (int k = 0; k < 2; ++k) c[side][k] = pose.R * feet_.offset[side][k].cwiseProduct(data_.body_scale[b]) + pose.t;
+    }
+    return c;
+  }
+
+ private:
+  const kinematics::Model<double>& model_;
+  detail::FootGeometry feet_;
+  kinematics::Data<double> data_;
+};
+
+/// Resolves a config into the walk's parameters for a subject of `stature` (m): speed, cadence and stride length
+/// (any two given determine the third; missing ones from the walk ratio), step width and stance fraction, with the
+/// slow_small_steps impairment's changes.
+inline GaitParameters resolveGaitParameters(const GaitConfig& config, double stature) {
+  const std::string where = "resolveGaitParameters";
+  const double sev = std::clamp(config.severity, 0.0, 1.0);
+  double speed = config.speed;
+  double walk_ratio_factor = 1.0, extra_width = 0.0;
+  if (config.impairment == Impairment::SlowSmallSteps) {
+    speed = std::min(speed, 1.0 - 0.4 * sev);
+    walk_ratio_factor = 1.0 - 0.3 * sev;
+    extra_width = 0.04 * sev;
+  }
+  check(speed > 0.0, where, "expected a positive speed, got ", speed, " m/s");
+  GaitParameters p = gaitParametersForSpeed(speed, stature, config.step_width + extra_width, walk_ratio_factor);
+  if (config.cadence > 0.0 && config.stride_length > 0.0) {
+    p.cadence = config.cadence;
+    p.stride_length = config.stride_length;
+    p.speed = p.stride_length * p.cadence / 120.0;
+  } else if (config.cadence > 0.0) {
+    p.cadence = config.cadence;
+    p.stride_length = 120.0 * p.speed / p.cadence;
+  } else if (config.stride_length > 0.0) {
+    p.stride_length = config.stride_length;
+    p.cadence = 120.0 * p.speed / p.stride_length;
+  }
+  p.stance_fraction = config.stance_fraction > 0.0 ? config.stance_fraction
+                                                  : std::clamp(0.68 - 0.07 * (p.speed - 0.4), 0.60, 0.70);
+  check(p.cadence > 20.0 && p.cadence < 200.0, where, "cadence ", p.cadence, " steps/min is outside 20-200");
+  check(p.stride_length > 0.1 && p.stride_length < 2.5, where, "stride length ", p.stride_length,
+        " m is outside 0.1-2.5 m");
+  check(p.stance_fraction >= 0.57 && p.stance_fraction <= 0.72, where, "stance fraction ", p.stance_fraction,
+        " is outside 0.57-0.72");
+  return p;
+}
+
+/// Generates a walk of `duration` s sampled at `fps` along `path` for the model scaled by `group_scales`
+/// (3 x model.numScaleGroups(), nullptr for unscaled) of a subject of `stature` m. The pattern's amplitude, a hip
+/// abduction offset and (for asymmetric steps) a hip flexion asymmetry are solved so that the steady-state stride
+/// length, step width and step lengths match the parameters; swing clearance below config.min_toe_clearance is
+/// raised by swing-phase hip abduction (circumduction). The walk is in steady state from t = 0 (the pelvis at
+/// path.start then), heading along the path. Throws mmc::Error for impossible parameters.
+inline Walk generateWalk(const kinematics::Model<double>& model, const double* group_scales, double stature,
+                         const GaitConfig& config, const WalkPath& path, double duration, double fps,
+                         const GaitCycle& cycle = measuredGaitCycle()) {
+  const std::string where = "generateWalk";
+  check(duration > 0.0 && fps > 0.0, where, "expected a positive duration and fps, got ", duration, " s, ", fps, " fps");
+  const GaitParameters parameters = resolveGaitParameters(config, stature);
+  const detail::FootGeometry feet(model);
+  const double T = parameters.cycleTime();
+  const double sev = std::clamp(config.severity, 0.0, 1.0);
+  double asymmetry_ratio = 1.0;  // affected step / other step
+  if (config.impairment == Impairment::AsymmetricSteps) asymmetry_ratio = 1.0 - config.step_asymmetry * sev;
+  const double target_difference =  // right step - left step
+      parameters.stride_length * (asymmetry_ratio - 1.0) / (asymmetry_ratio + 1.0) *
+      (config.affected_side == Side::Right ? 1.0 : -1.0);
+
+  detail::PatternKnobs knobs;
+  knobs.amplitude = parameters.stride_length / (cycle.speed * cycle.period) * 1.70 / stature;
+  struct Measured {
+    detail::StepSummary steps;
+    std::array<double, 2> clearance;
+  };
+  auto withYawCorrection = [&](detail::PatternKnobs k) {
+    k.hip_rotation_correction = detail::stanceYawCorrection(model, feet, group_scales, cycle, parameters, config, k);
+    return k;
+  };
+  auto measure = [&](const detail::PatternKnobs& knobs_without_correction, bool clearance) {
+    const detail::PatternKnobs k = withYawCorrection(knobs_without_correction);
+    const detail::GaitPattern pattern(model, cycle, parameters, config, k);
+    detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
+    walker.simulate(3.3 * T);
+    Measured m;
+    m.steps = detail::summarizeSteps(detail::footfallsOf(walker), 1.0 * T);
+    m.clearance = clearance ? detail::swingClearance(walker, 1.0 * T) : std::array<double, 2>{0.0, 0.0};
+    return m;
+  };
+  auto residual = [&](const Measured& m) {
+    return Eigen::Vector3d(m.steps.stride - parameters.stride_length, m.steps.width - parameters.step_width,
+                           (m.steps.step[0] - m.steps.step[1]) - target_difference);
+  };
+  const bool solve_asymmetry = config.impairment == Impairment::AsymmetricSteps;
+  auto solve = [&]() {
+    for (int iteration = 0; iteration < 12; ++iteration) {
+      const Measured m = measure(knobs, false);
+      check(m.steps.count > 0, where, "the generated walk has no strides (the gait pattern does not progress)");
+      const Eigen::Vector3d r = residual(m);
+      if (std::abs(r[0]) < 2e-4 && std::abs(r[1]) < 2e-4 && (!solve_asymmetry || std::abs(r[2]) < 2e-4)) return;
+      Eigen::Matrix3d J = Eigen::Matrix3d::Identity();
+      const double steps[3] = {0.01, 0.005, 0.005};
+      for (int j = 0; j < (solve_asymmetry ? 3 : 2); ++j) {
+        detail::PatternKnobs k = knobs;
+        (j == 0 ? k.amplitude : j == 1 ? k.abduction : k.flexion_asymmetry) += steps[j];
+        J.col(j) = (residual(measure(k, false)) - r) / steps[j];
+      }
+      Eigen::Vector3d rr = r;
+      if (!solve_asymmetry) {
+        J.row(2).setZero();
+        J.col(2).setZero();
+        J(2, 2) = 1.0;
+        rr[2] = 0.0;
+      }
+      const Eigen::Vector3d dx = J.colPivHouseholderQr().solve(-rr);
+      knobs.amplitude = std::clamp(knobs.amplitude + dx[0], 0.25, 2.0);
+      knobs.abduction = std::clamp(knobs.abduction + dx[1], -0.3, 0.3);
+      if (solve_asymmetry) knobs.flexion_asymmetry = std::clamp(knobs.flexion_asymmetry + dx[2], -0.5, 0.5);
+    }
+  };
+  solve();
+  // Clearance: add circumduction on a side whose swing foot comes closer to the floor than asked, then re-solve.
+  for (int round = 0; round < 4; ++round) {
+    const Measured m = measure(knobs, true);
+    bool changed = false;
+    for (int side = 0; side < 2; ++side) {
+      if (m.clearance[side] >= config.min_toe_clearance - 1e-4) continue;
+      // Clearance grows monotonically with circumduction: bracket in steps of 0.1 rad, then bisect.
+      auto clearanceWith = [&](double c) {
+        detail::PatternKnobs k = knobs;
+        k.circumduction[side] = c;
+        return measure(k, true).clearance[side] - config.min_toe_clearance;
+      };
+      double lo = knobs.circumduction[side], hi = lo;
+      while (hi < 0.6) {
+        hi = std::min(0.6, hi + 0.1);
+        if (clearanceWith(hi) >= 0.0) break;
+        lo = hi;
+      }
+      for (int iteration = 0; iteration < 7; ++iteration) {
+        const double mid = 0.5 * (lo + hi);
+        (clearanceWith(mid) >= 0.0 ? hi : lo) = mid;
+      }
+      knobs.circumduction[side] = hi;
+      changed = true;
+    }
+    if (!changed) break;
+    solve();
+  }
+
+  // The walk itself: simulated from a cycle and a half before t = 0 (steady state from the start).
+  knobs = withYawCorrection(knobs);
+  const detail::GaitPattern pattern(model, cycle, parameters, config, knobs);
+  detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
+  const double warm_up = 1.5 * T;
+  // Start phase: random phases are the caller's business; the walk starts at t_local = warm_up.
+  walker.simulate(warm_up + duration + 0.5 * T);
+  std::vector<Footfall> local = detail::footfallsOf(walker);
+  const detail::StepSummary steps = detail::summarizeSteps(local, warm_up * 0.5);
+  const std::array<double, 2> clearance = detail::swingClearance(walker, warm_up * 0.5);
+
+  // Local -> world: turn the progression direction onto the path and put the pelvis at path.start at t = 0.
+  const double heading = path.heading();
+  const double local_direction = std::atan2(steps.direction.y(), steps.direction.x());
+  const Eigen::Matrix3d world_from_local =
+      Eigen::AngleAxisd(heading - local_direction, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d p0 = walker.pelvisTranslation(warm_up);
+  const Eigen::Vector3d start(path.start.x(), path.start.y(), 0.0);
+  auto toWorld = [&](const Eigen::Vector3d& p_local) {
+    const Eigen::Vector3d d = p_local - Eigen::Vector3d(p0.x(), p0.y(), 0.0);
+    return Eigen::Vector3d(world_from_local * d + start);
+  };
+  // The model's ground frame is OpenSim's (Y up): world (x, y, z) = (tx, -tz, ty); heading about world Z is a
+  // rotation about OpenSim Y.
+  const Eigen::Matrix3d heading_yup =
+      Eigen::AngleAxisd(heading - local_direction, Eigen::Vector3d::UnitY()).toRotationMatrix();
+
+  std::vector<std::string> names;
+  for (int c = 0; c < model.numCoordinates(); ++c) names.push_back(model.coordinate(c).name);
+  const int frames = static_cast<int>(std::llround(duration * fps));
+  Walk walk;
+  walk.motion = Motion(frames, names, fps);
+  const int tx = model.findCoordinate("pelvis_tx"), ty = model.findCoordinate("pelvis_ty"),
+            tz = model.findCoordinate("pelvis_tz"), tilt = model.findCoordinate("pelvis_tilt"),
+            list = model.findCoordinate("pelvis_list"), rotation = model.findCoordinate("pelvis_rotation");
+  check(tx >= 0 && ty >= 0 && tz >= 0 && tilt >= 0 && list >= 0 && rotation >= 0, where,
+        "the model lacks the pelvis coordinates (pelvis_tx, _ty, _tz, _tilt, _list, _rotation)");
+  for (int f = 0; f < frames; ++f) {
+    const double t = warm_up + f / fps;
+    double* q = &walk.motion.at(f, 0);
+    pattern.coordinates(t, q, true);
+    const Eigen::Vector3d p_world = toWorld(walker.pelvisTranslation(t));
+    q[tx] = p_world.x();
+    q[ty] = p_world.z();
+    q[tz] = -p_world.y();
+    const Eigen::Vector3d angles =
+        detail::pelvisAnglesYUp(heading_yup * detail::pelvisRotationYUp(q[tilt], q[list], q[rotation]));
+    q[tilt] = angles[0];
+    q[list] = angles[1];
+    q[rotation] = angles[2];
+  }
+  for (const Footfall& f : local) {
+    if (f.heel_strike_time < warm_up || f.heel_strike_time > warm_up + duration) continue;
+    Footfall w = f;
+    w.heel_strike_time -= warm_up;
+    w.toe_off_time -= warm_up;
+    w.heel = toWorld(f.heel);
+    w.toe = toWorld(f.toe);
+    walk.footfalls.push_back(w);
+  }
+  walk.requested = parameters;
+  walk.achieved = parameters;
+  walk.achieved.stride_length = steps.stride;
+  walk.achieved.step_width = steps.width;
+  walk.achieved.speed = steps.stride / T;
+  walk.step_length_right = steps.step[0];
+  walk.step_length_left = steps.step[1];
+  walk.min_toe_clearance[0] = clearance[0];
+  walk.min_toe_clearance[1] = clearance[1];
+  walk.heading = heading;
+  walk.amplitude_scale = knobs.amplitude;
+  walk.abduction_offset = knobs.abduction;
+  walk.flexion_asymmetry = knobs.flexion_asymmetry;
+  walk.circumduction[0] = knobs.circumduction[0];
+  walk.circumduction[1] = knobs.circumduction[1];
+  return walk;
+}
+
+}  // namespace mmc::synth

@@ -463,4 +463,139 @@ TEST(RobustTriangulation, SessionOverDetections) {
   }
 }
 
+// --- real data: caliscope ChArUco corners ------------------------------------------------------------------------
+
+const std::string kCaliscope = kData + "caliscope-charuco/tests/sessions/post_optimization/";
+
+/// The rows of a CSV file with a header: column name -> index, then the values as strings.
+struct Csv {
+  std::map<std::string, int> columns;
+  std::vector<std::vector<std::string>> rows;
+  double number(std::size_t row, const std::string& column) const {
+    const std::string& text = rows[row][columns.at(column)];
+    return text.empty() ? kNaN : std::stod(text);
+  }
+};
+
+Csv readCsv(const std::string& file) {
+  std::ifstream in(file);
+  EXPECT_TRUE(in) << file;
+  Csv csv;
+  std::string line;
+  const auto split = [](std::string text) {  // caliscope writes CRLF line ends
+    if (!text.empty() && text.back() == '\r') text.pop_back();
+    std::vector<std::string> fields;
+    std::stringstream stream(text);
+    std::string field;
+    while (std::getline(stream, field, ',')) fields.push_back(field);
+    if (!text.empty() && text.back() == ',') fields.emplace_back();
+    return fields;
+  };
+  if (!std::getline(in, line)) return csv;
+  const std::vector<std::string> header = split(line);
+  for (std::size_t i = 0; i < header.size(); ++i) csv.columns[header[i]] = static_cast<int>(i);
+  while (std::getline(in, line)) {
+    if (line.empty() || line == "\r") continue;
+    std::vector<std::string> fields = split(line);
+    fields.resize(header.size());
+    csv.rows.push_back(std::move(fields));
+  }
+  return csv;
+}
+
+/// caliscope's 2D ChArUco corners as (sync_index, corner id) -> per-camera (u, v, 1), and each corner's position on
+/// the board (m).
+struct CharucoObservations {
+  std::map<std::pair<int, int>, std::vector<Eigen::Vector3d>> views;
+  std::map<int, Eigen::Vector3d> corner_on_board;
+};
+
+CharucoObservations readCharuco(const CameraRig& rig) {
+  const Csv csv = readCsv(kCaliscope + "calibration/extrinsic/CHARUCO/xy_CHARUCO.csv");
+  CharucoObservations observations;
+  for (std::size_t r = 0; r < csv.rows.size(); ++r) {
+    const int sync = static_cast<int>(csv.number(r, "sync_index"));
+    const int corner = static_cast<int>(csv.number(r, "keypoint_id"));
+    const std::size_t camera = *rig.indexOf("cam_" + csv.rows[r][csv.columns.at("cam_id")]);
+    auto& views = observations.views[{sync, corner}];
+    if (views.empty()) views.assign(rig.size(), Eigen::Vector3d(kNaN, kNaN, 0.0));
+    views[camera] = {csv.number(r, "img_loc_x"), csv.number(r, "img_loc_y"), 1.0};
+    observations.corner_on_board[corner] = {csv.number(r, "obj_loc_x"), csv.number(r, "obj_loc_y"),
+                                            csv.number(r, "obj_loc_z")};
+  }
+  return observations;
+}
+
+double median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const std::size_t n = values.size();
+  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+TEST(TriangulationRealData, CaliscopeCharucoCornerDistancesMatchTheBoard) {
+  const CameraRig rig = mmc::io::readCalibrationToml(kCaliscope + "camera_array.toml");
+  ASSERT_EQ(rig.size(), 4u);
+  const CharucoObservations observations = readCharuco(rig);
+  EXPECT_EQ(observations.views.size(), 660u);  // xyz_CHARUCO.csv has 660 points: each seen by two cameras or more
+  const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+
+  // caliscope's own 3D points.
+  const Csv theirs = readCsv(kCaliscope + "calibration/extrinsic/CHARUCO/xyz_CHARUCO.csv");
+  std::map<std::pair<int, int>, Eigen::Vector3d> caliscope_points;
+  for (std::size_t r = 0; r < theirs.rows.size(); ++r) {
+    caliscope_points[{static_cast<int>(theirs.number(r, "sync_index")),
+                      static_cast<int>(theirs.number(r, "keypoint_id"))}] = {
+        theirs.number(r, "x_coord"), theirs.number(r, "y_coord"), theirs.number(r, "z_coord")};
+  }
+
+  for (TriangulationMethod method : {TriangulationMethod::kDlt, TriangulationMethod::kRobust}) {
+    std::map<int, std::vector<std::pair<int, Eigen::Vector3d>>> frames;  // sync_index -> (corner, point)
+    std::vector<double> to_caliscope;
+    int seen_twice = 0;
+    for (const auto& [key, raw] : observations.views) {
+      const std::vector<ViewObservation> views = undistortAll(rig, raw);
+      const TriangulatedPoint point = method == TriangulationMethod::kDlt
+                                          ? triangulateDlt(projections, views)
+                                          : triangulateRobust(projections, views);
+      const int num_seen = static_cast<int>(std::count_if(raw.begin(), raw.end(),
+                                                          [](const Eigen::Vector3d& o) { return o.z() > 0.0; }));
+      if (num_seen < 2) {
+        EXPECT_EQ(point.status, TriangulationStatus::kTooFewViews);
+        continue;
+      }
+      ++seen_twice;
+      ASSERT_TRUE(point.ok());
+      frames[key.first].emplace_back(key.second, point.point_in_world);
+      const auto found = caliscope_points.find(key);
+      if (found != caliscope_points.end()) to_caliscope.push_back((point.point_in_world - found->second).norm());
+    }
+    std::vector<double> distance_errors;
+    for (const auto& [sync, corners] : frames) {
+      for (std::size_t i = 0; i < corners.size(); ++i) {
+        for (std::size_t j = i + 1; j < corners.size(); ++j) {
+          const double truth = (observations.corner_on_board.at(corners[i].first) -
+                                observations.corner_on_board.at(corners[j].first)).norm();
+          const double measured = (corners[i].second - corners[j].second).norm();
+          distance_errors.push_back(std::abs(measured - truth));
+        }
+      }
+    }
+    const char* name = method == TriangulationMethod::kDlt ? "dlt" : "robust";
+    const double median_distance_error = median(distance_errors);
+    const double median_to_caliscope = median(to_caliscope);
+    EXPECT_EQ(seen_twice, 660) << name;
+    EXPECT_EQ(to_caliscope.size(), 660u) << name;
+    EXPECT_LE(median_distance_error, 1e-3) << name;
+    EXPECT_LT(median_to_caliscope, 1.5e-3) << name;
+    RecordProperty(std::string(name) + "_median_distance_error_mm", std::to_string(1e3 * median_distance_error));
+    RecordProperty(std::string(name) + "_median_to_caliscope_mm", std::to_string(1e3 * median_to_caliscope));
+    std::printf("caliscope ChArUco (%s): %zu corner pairs, median |distance error| %.3f mm (95th percentile %.3f mm); "
+                "median distance to caliscope's xyz %.3f mm\n",
+                name, distance_errors.size(), 1e3 * median_distance_error,
+                1e3 * [&] { std::vector<double> e = distance_errors; std::sort(e.begin(), e.end());
+                            return e[static_cast<std::size_t>(0.95 * (e.size() - 1))]; }(),
+                1e3 * median_to_caliscope);
+  }
+}
+
 }  // namespace

@@ -5,12 +5,17 @@
 #include <mmc/camera/camera.hpp>
 #include <mmc/core/types.hpp>
 #include <mmc/io/calibration_toml.hpp>
+#include <mmc/costs/reprojection.hpp>
 #include <mmc/triangulation/dlt.hpp>
+#include <mmc/triangulation/refine.hpp>
 #include <mmc/triangulation/robust.hpp>
+
+#include <ceres/ceres.h>
 
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -108,6 +113,12 @@ Eigen::Vector3d dltBySvd(const std::vector<ProjectionMatrix>& projections, const
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
   const Eigen::Vector4d x = svd.matrixV().col(3);
   return x.head<3>() / x(3);
+}
+
+double median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const std::size_t n = values.size();
+  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
 const CameraModelKind kAllModels[] = {CameraModelKind::BrownConrady, CameraModelKind::BrownConradyK1,
@@ -326,10 +337,6 @@ TEST(RobustTriangulation, RejectsOutlierViewsThatTheDltFollows) {
     max_outlier_weight = std::max({max_outlier_weight, weights[2], weights[7]});
     for (int c : {0, 1, 3, 4, 5, 6, 8, 9}) min_inlier_weight = std::min(min_inlier_weight, weights[c]);
   }
-  const auto median = [](std::vector<double> values) {
-    std::sort(values.begin(), values.end());
-    return values[values.size() / 2];
-  };
   const double dlt_median = median(dlt_errors), robust_median = median(robust_errors);
   const double clean_median = median(clean_errors);  // the DLT told which views are wrong: the noise floor
   EXPECT_GT(dlt_median, 10.0 * clean_median);      // the DLT is pulled by centimetres
@@ -463,6 +470,173 @@ TEST(RobustTriangulation, SessionOverDetections) {
   }
 }
 
+// --- refinement ------------------------------------------------------------------------------------------------------
+
+TEST(TriangulationRefine, ConvergesToTheTruthFromAPerturbedStartForEveryCameraModel) {
+  for (CameraModelKind kind : kAllModels) {
+    const CameraRig rig = ringRig(5, kind);
+    double worst = 0.0;
+    for (const Eigen::Vector3d& truth : randomPoints(50, 12)) {
+      const RefinedPoint refined =
+          refinePoint(rig, observe(rig, truth, 0.7), truth + Eigen::Vector3d(0.04, -0.03, 0.05));
+      ASSERT_TRUE(refined.ok());
+      EXPECT_TRUE(refined.converged);
+      EXPECT_EQ(refined.num_views, 5);
+      EXPECT_LT(refined.rms_reprojection_px, 1e-6);
+      worst = std::max(worst, (refined.point_in_world - truth).norm());
+    }
+    EXPECT_LT(worst, 1e-9) << mmc::cameraModelName(kind);
+  }
+}
+
+TEST(TriangulationRefine, LowersTheReprojectionErrorOfTheDltAndResistsAnOutlier) {
+  const CameraRig rig = ringRig(6, CameraModelKind::BrownConrady);
+  const std::vector<ProjectionMatrix> projections = projectionMatrices(rig);
+  std::mt19937 rng(21);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<double> dlt_rms, refined_rms, squared_error, cauchy_error, huber_error;
+  for (const Eigen::Vector3d& truth : randomPoints(60, 13)) {
+    std::vector<Eigen::Vector3d> raw = observe(rig, truth, 0.9);
+    for (Eigen::Vector3d& o : raw) o.head<2>() += Eigen::Vector2d(noise(rng), noise(rng));
+    const TriangulatedPoint dlt = triangulateDlt(projections, undistortAll(rig, raw));
+    ASSERT_TRUE(dlt.ok());
+    RefineOptions squared;
+    squared.loss = ReprojectionLoss::kSquared;
+    const RefinedPoint refined = refinePoint(rig, raw, dlt.point_in_world, squared);
+    ASSERT_TRUE(refined.ok());
+    double sum = 0.0;
+    for (std::size_t c = 0; c < rig.size(); ++c) {
+      Eigen::Vector2d uv;
+      rig[c].project(dlt.point_in_world, uv);
+      sum += (uv - raw[c].head<2>()).squaredNorm();
+    }
+    dlt_rms.push_back(std::sqrt(sum / rig.size()));
+    refined_rms.push_back(refined.rms_reprojection_px);
+    EXPECT_LE(refined.rms_reprojection_px, dlt_rms.back() + 1e-9);
+    EXPECT_LE(refined.final_cost, refined.initial_cost);
+
+    // One view 40 px off: the robust losses keep the point near the truth.
+    raw[3].head<2>() += Eigen::Vector2d(40.0, -25.0);
+    const Eigen::Vector3d start = triangulateDlt(projections, undistortAll(rig, raw)).point_in_world;
+    squared_error.push_back((refinePoint(rig, raw, start, squared).point_in_world - truth).norm());
+    RefineOptions cauchy;
+    cauchy.loss = ReprojectionLoss::kCauchy;
+    cauchy.loss_scale = 3.0;
+    cauchy_error.push_back((refinePoint(rig, raw, start, cauchy).point_in_world - truth).norm());
+    huber_error.push_back((refinePoint(rig, raw, start, {}).point_in_world - truth).norm());
+  }
+  EXPECT_LT(median(refined_rms), median(dlt_rms));
+  EXPECT_LT(median(cauchy_error), 0.5 * median(squared_error));
+  EXPECT_LT(median(huber_error), median(squared_error));
+  std::printf("refine: RMS reprojection DLT %.4f px -> refined %.4f px (medians); with a view 47 px off, error to "
+              "truth squared %.2f mm, Huber(5 px) %.2f mm, Cauchy(3 px) %.2f mm\n",
+              median(dlt_rms), median(refined_rms), 1e3 * median(squared_error), 1e3 * median(huber_error),
+              1e3 * median(cauchy_error));
+}
+
+TEST(TriangulationRefine, AgreesWithCeresOnTheReprojectionFunctor) {
+  for (CameraModelKind kind : kAllModels) {
+    const CameraRig rig = ringRig(4, kind);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> noise(0.0, 2.0);
+    const Eigen::Vector3d truth(0.2, -0.1, 1.3);
+    std::vector<Eigen::Vector3d> raw = observe(rig, truth);
+    const double weights[] = {0.9, 0.5, 0.8, 0.7};
+    for (int c = 0; c < 4; ++c) raw[c] += Eigen::Vector3d(noise(rng), noise(rng), 0.0), raw[c].z() = weights[c];
+    raw[1].head<2>() += Eigen::Vector2d(20.0, 0.0);
+    const Eigen::Vector3d start = truth + Eigen::Vector3d(0.02, 0.02, -0.02);
+    RefineOptions options;
+    options.loss = ReprojectionLoss::kHuber;
+    options.loss_scale = 4.0;
+    const RefinedPoint refined = refinePoint(rig, raw, start, options);
+    ASSERT_TRUE(refined.ok());
+
+    double point[3] = {start.x(), start.y(), start.z()};
+    std::vector<std::array<double, 6>> poses;
+    std::vector<std::vector<double>> intrinsics;
+    for (const Camera& camera : rig) {
+      poses.push_back(mmc::costs::poseBlockFromIsometry(camera.cameraFromWorld()));
+      intrinsics.push_back(camera.parameters());
+    }
+    ceres::Problem problem;
+    for (int c = 0; c < 4; ++c) {
+      ceres::CostFunction* cost = mmc::visitCameraModel(rig[c].kind(), [&](auto model) {
+        return mmc::costs::ReprojectionError<decltype(model)>::Create(raw[c].head<2>());
+      });
+      problem.AddResidualBlock(cost, new ceres::ScaledLoss(new ceres::HuberLoss(4.0), raw[c].z(), ceres::TAKE_OWNERSHIP),
+                               poses[c].data(), intrinsics[c].data(), point);
+      problem.SetParameterBlockConstant(poses[c].data());
+      problem.SetParameterBlockConstant(intrinsics[c].data());
+    }
+    ceres::Solver::Options solver_options;
+    solver_options.function_tolerance = 1e-16;
+    solver_options.gradient_tolerance = 1e-16;
+    solver_options.parameter_tolerance = 1e-14;
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options, &problem, &summary);
+    EXPECT_LT((refined.point_in_world - Eigen::Vector3d(point[0], point[1], point[2])).norm(), 1e-8)
+        << mmc::cameraModelName(kind) << "\n" << summary.BriefReport();
+    // Ceres' cost is 1/2 sum w rho; ours is sum w rho.
+    EXPECT_NEAR(refined.final_cost, 2.0 * summary.final_cost, 1e-9 * refined.final_cost);
+  }
+}
+
+TEST(TriangulationRefine, NeedsTwoViewsInFrontAndAFiniteStart) {
+  const CameraRig rig = ringRig(4);
+  const Eigen::Vector3d truth(0.0, 0.0, 1.0);
+  std::vector<Eigen::Vector3d> raw = observe(rig, truth);
+  raw[1].z() = 0.0;
+  raw[2] = {kNaN, kNaN, 0.0};
+  raw[3].z() = kNaN;
+  const RefinedPoint one = refinePoint(rig, raw, truth);
+  EXPECT_EQ(one.status, TriangulationStatus::kTooFewViews);
+  EXPECT_EQ(one.num_views, 1);
+  EXPECT_EQ(refinePoint(rig, observe(rig, truth), Eigen::Vector3d(kNaN, 0, 0)).status,
+            TriangulationStatus::kDegenerate);
+  // A start behind every camera (far outside the ring, on the other side of each): no view can be used.
+  const Eigen::Vector3d behind = rig[0].centerInWorld() + 3.0 * (rig[0].centerInWorld() - truth);
+  const RefinedPoint lost = refinePoint(rig, observe(rig, truth), behind);
+  EXPECT_LT(lost.num_views, 4);
+}
+
+TEST(TriangulationRefine, RefinesWholeTrajectoriesInPlace) {
+  const CameraRig rig = ringRig(5, CameraModelKind::BrownConradyK1);
+  const std::vector<Eigen::Vector3d> truth = randomPoints(2 * 3, 17);
+  mmc::Detections detections(2, rig.names(), {"a", "b", "c"}, 60.0);
+  std::mt19937 rng(8);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  for (int f = 0; f < 2; ++f) {
+    for (int c = 0; c < 5; ++c) {
+      for (int k = 0; k < 3; ++k) {
+        Eigen::Vector2d uv;
+        ASSERT_TRUE(rig[c].project(truth[f * 3 + k], uv));
+        detections.set(f, c, k, uv.x() + noise(rng), uv.y() + noise(rng), 0.8);
+      }
+    }
+  }
+  TriangulationOptions options;
+  options.method = TriangulationMethod::kDlt;
+  mmc::MarkerTrajectories markers = triangulate(rig, detections, options);
+  markers.point(1, 2).setConstant(kNaN);
+  const mmc::MarkerTrajectories before = markers;
+  std::vector<TriangulationStatus> statuses;
+  int calls = 0;
+  refineTrajectories(rig, detections, markers, {}, [&](int, int) { ++calls; }, &statuses);
+  EXPECT_EQ(calls, 2);
+  for (int f = 0; f < 2; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      if (f == 1 && k == 2) {
+        EXPECT_TRUE(markers.point(f, k).array().isNaN().all());
+        EXPECT_EQ(statuses[f * 3 + k], TriangulationStatus::kTooFewViews);
+        continue;
+      }
+      EXPECT_EQ(statuses[f * 3 + k], TriangulationStatus::kOk);
+      EXPECT_GT((markers.point(f, k) - before.point(f, k)).norm(), 0.0);
+      EXPECT_LT((markers.point(f, k) - truth[f * 3 + k]).norm(), 0.01);
+    }
+  }
+}
+
 // --- real data: caliscope ChArUco corners ------------------------------------------------------------------------
 
 const std::string kCaliscope = kData + "caliscope-charuco/tests/sessions/post_optimization/";
@@ -524,12 +698,6 @@ CharucoObservations readCharuco(const CameraRig& rig) {
                                             csv.number(r, "obj_loc_z")};
   }
   return observations;
-}
-
-double median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  const std::size_t n = values.size();
-  return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
 }
 
 TEST(TriangulationRealData, CaliscopeCharucoCornerDistancesMatchTheBoard) {

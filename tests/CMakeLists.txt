@@ -10,6 +10,7 @@ set(MMC_CORE_TEST_SOURCES
   io/test_urdf.cpp
   kinematics/test_full_body_model.cpp
   triangulation/test_triangulation.cpp
+  metrics/test_metrics.cpp
   io/test_openpose_json.cpp
   io/test_npy.cpp
   io/test_trc.cpp

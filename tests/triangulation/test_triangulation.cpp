@@ -9,6 +9,7 @@
 #include <mmc/triangulation/dlt.hpp>
 #include <mmc/triangulation/refine.hpp>
 #include <mmc/triangulation/robust.hpp>
+#include <mmc/triangulation/tta_confidence.hpp>
 
 #include <ceres/ceres.h>
 
@@ -635,6 +636,65 @@ TEST(TriangulationRefine, RefinesWholeTrajectoriesInPlace) {
       EXPECT_LT((markers.point(f, k) - truth[f * 3 + k]).norm(), 0.01);
     }
   }
+}
+
+// --- TTA confidence ----------------------------------------------------------------------------------------------
+
+TEST(TtaConfidence, NoiseIsTheRmsDistanceToTheMean) {
+  EXPECT_DOUBLE_EQ(augmentationNoise(std::vector<Eigen::Vector3d>{{0.1, 0, 0}, {-0.1, 0, 0}}), 0.1);
+  EXPECT_EQ(augmentationNoise(std::vector<Eigen::Vector3d>{{1, 2, 3}}), 0.0);
+  EXPECT_TRUE(std::isnan(augmentationNoise(std::vector<Eigen::Vector3d>{})));
+  EXPECT_TRUE(std::isnan(augmentationNoise(std::vector<Eigen::Vector3d>{{1, 2, 3}, {kNaN, 0, 0}})));
+  // Equal to the norm of the per-axis population standard deviations.
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  std::vector<Eigen::Vector3d> estimates;
+  for (int k = 0; k < 10; ++k) estimates.emplace_back(1.0 + noise(rng), 2.0 + 2.0 * noise(rng), 3.0 + noise(rng));
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), variance = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& e : estimates) mean += e / 10.0;
+  for (const Eigen::Vector3d& e : estimates) variance += (e - mean).cwiseAbs2() / 10.0;
+  EXPECT_NEAR(augmentationNoise(estimates), variance.cwiseSqrt().norm(), 1e-15);
+}
+
+TEST(TtaConfidence, LogisticOfTheNoiseAsThePipeline) {
+  EXPECT_DOUBLE_EQ(confidenceFromNoise(0.200), 0.5);
+  EXPECT_NEAR(confidenceFromNoise(0.150), 1.0 / (1.0 + std::exp(-1.0)), 1e-15);
+  EXPECT_NEAR(confidenceFromNoise(0.250), 1.0 / (1.0 + std::exp(1.0)), 1e-15);
+  EXPECT_NEAR(confidenceFromNoise(0.0), 1.0 / (1.0 + std::exp(-4.0)), 1e-15);
+  EXPECT_LT(confidenceFromNoise(1.0), 1e-6);
+  EXPECT_EQ(confidenceFromNoise(kNaN), 0.0);
+  for (double sigma = 0.0; sigma < 0.5; sigma += 0.01) {
+    EXPECT_GT(confidenceFromNoise(sigma), confidenceFromNoise(sigma + 0.01));
+  }
+}
+
+TEST(TtaConfidence, ScaleAlignmentAndOutsideTheImage) {
+  // Poses that differ only by an overall scale (what the alignment removes) have no noise once aligned.
+  AugmentedPose pose(3, 3);
+  pose << 0.1, 0.2, 3.0, -0.2, 0.1, 3.2, 0.0, -0.3, 2.9;
+  const std::vector<AugmentedPose> scaled = {pose, 1.05 * pose, 0.97 * pose};
+  for (double sigma : poseAugmentationNoise(scaled, true)) EXPECT_LT(sigma, 1e-12);
+  for (double sigma : poseAugmentationNoise(scaled, false)) EXPECT_GT(sigma, 0.01);
+  // A joint whose estimates scatter by 20 cm RMS has confidence 0.5.
+  std::vector<AugmentedPose> jittered(2, pose);
+  jittered[0](1, 0) += 0.2;
+  jittered[1](1, 0) -= 0.2;
+  const std::vector<double> unaligned = poseAugmentationNoise(jittered, false);
+  EXPECT_NEAR(unaligned[1], 0.2, 1e-12);
+  EXPECT_EQ(unaligned[0], 0.0);
+  Eigen::Matrix<double, Eigen::Dynamic, 2> uv(3, 2);
+  uv << 100.0, 200.0, 640.0, 360.0, 1280.0, 10.0;  // the last is on the right border of a 1280-wide image: outside
+  TtaConfidenceOptions options;
+  options.scale_align = false;
+  const std::vector<double> confidence = ttaKeypointConfidence(jittered, uv, 1280, 720, options);
+  EXPECT_NEAR(confidence[0], confidenceFromNoise(0.0), 1e-15);
+  EXPECT_NEAR(confidence[1], 0.5, 1e-12);
+  EXPECT_EQ(confidence[2], 0.0);
+  EXPECT_FALSE(insideImage(0.0, 10.0, 1280, 720));
+  EXPECT_FALSE(insideImage(10.0, 720.0, 1280, 720));
+  EXPECT_FALSE(insideImage(kNaN, 10.0, 1280, 720));
+  EXPECT_TRUE(insideImage(0.5, 719.5, 1280, 720));
+  EXPECT_THROW(ttaKeypointConfidence(jittered, uv.topRows(2), 1280, 720), mmc::Error);
 }
 
 // --- real data: caliscope ChArUco corners ------------------------------------------------------------------------

@@ -9,6 +9,7 @@
 #include <mmc/triangulation/dlt.hpp>
 #include <mmc/triangulation/refine.hpp>
 #include <mmc/triangulation/robust.hpp>
+#include <mmc/triangulation/subject_selection.hpp>
 #include <mmc/triangulation/tta_confidence.hpp>
 
 #include <ceres/ceres.h>
@@ -695,6 +696,142 @@ TEST(TtaConfidence, ScaleAlignmentAndOutsideTheImage) {
   EXPECT_FALSE(insideImage(kNaN, 10.0, 1280, 720));
   EXPECT_TRUE(insideImage(0.5, 719.5, 1280, 720));
   EXPECT_THROW(ttaKeypointConfidence(jittered, uv.topRows(2), 1280, 720), mmc::Error);
+}
+
+// --- subject selection -------------------------------------------------------------------------------------------
+
+/// A synthetic person: `num_keypoints` points of a body-sized cloud around `root`.
+std::vector<Eigen::Vector3d> body(const Eigen::Vector3d& root, int num_keypoints, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> xy(-0.25, 0.25), z(-0.9, 0.9);
+  std::vector<Eigen::Vector3d> points;
+  for (int k = 0; k < num_keypoints; ++k) points.push_back(root + Eigen::Vector3d(xy(rng), xy(rng), z(rng)));
+  return points;
+}
+
+mmc::PeopleDetections::Person detect(const Camera& camera, const std::vector<Eigen::Vector3d>& points,
+                                     std::mt19937& rng) {
+  std::normal_distribution<double> noise(0.0, 1.5);
+  std::uniform_real_distribution<double> confidence(0.5, 1.0);
+  mmc::PeopleDetections::Person person(points.size(), 3);
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    Eigen::Vector2d uv;
+    if (!camera.project(points[k], uv)) {
+      person.row(k) << kNaN, kNaN, 0.0;
+      continue;
+    }
+    person.row(k) << uv.x() + noise(rng), uv.y() + noise(rng), confidence(rng);
+  }
+  return person;
+}
+
+TEST(SubjectSelection, PicksThePersonConsistentAcrossViewsAndKeepsTheTrack) {
+  const CameraRig rig = ringRig(4, CameraModelKind::BrownConrady);
+  const int kFrames = 40, kKeypoints = 20;
+  const std::vector<Eigen::Vector3d> shape = body(Eigen::Vector3d::Zero(), kKeypoints, 3);
+  const std::vector<Eigen::Vector3d> other_shape = body(Eigen::Vector3d::Zero(), kKeypoints, 4);
+  mmc::PeopleDetections people;
+  people.camera_names = rig.names();
+  for (int k = 0; k < kKeypoints; ++k) people.keypoint_names.push_back("k" + std::to_string(k));
+  people.fps = 60.0;
+  std::mt19937 rng(99);
+  std::vector<std::vector<int>> subject_index(kFrames, std::vector<int>(4, -1));
+  for (int f = 0; f < kFrames; ++f) {
+    const Eigen::Vector3d subject_root(-0.4 + 0.02 * f, 0.1, 1.0);  // walking at 1.2 m/s
+    const Eigen::Vector3d bystander_root(0.6, -0.5 - 0.01 * f, 1.0);
+    std::vector<Eigen::Vector3d> subject, bystander;
+    for (const Eigen::Vector3d& p : shape) subject.push_back(subject_root + p);
+    for (const Eigen::Vector3d& p : other_shape) bystander.push_back(bystander_root + p);
+    people.people.emplace_back(4);
+    for (int c = 0; c < 4; ++c) {
+      std::vector<mmc::PeopleDetections::Person>& seen = people.people[f][c];
+      const bool subject_visible = !(c == 2 && f >= 10 && f < 13);  // occluded in one view for three frames
+      if (subject_visible) seen.push_back(detect(rig[c], subject, rng));
+      if (c < 2) seen.push_back(detect(rig[c], bystander, rng));  // a bystander seen by two views
+      if (c == 0) {                                                // and a false detection in one
+        mmc::PeopleDetections::Person ghost = detect(rig[c], subject, rng);
+        ghost.col(0).array() += 250.0;
+        seen.push_back(ghost);
+      }
+      // Shuffle, remembering where the subject went.
+      std::vector<int> order(seen.size());
+      for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+      std::shuffle(order.begin(), order.end(), rng);
+      std::vector<mmc::PeopleDetections::Person> shuffled;
+      for (std::size_t i = 0; i < order.size(); ++i) {
+        shuffled.push_back(seen[order[i]]);
+        if (subject_visible && order[i] == 0) subject_index[f][c] = static_cast<int>(i);
+      }
+      seen = shuffled;
+    }
+  }
+  int calls = 0;
+  const SubjectSelection selection = selectSubject(rig, people, {}, [&](int, int) { ++calls; });
+  EXPECT_EQ(calls, kFrames);
+  ASSERT_EQ(selection.detections.frames, kFrames);
+  int tracked = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    tracked += selection.tracked[f];
+    for (int c = 0; c < 4; ++c) {
+      EXPECT_EQ(selection.person(f, c), subject_index[f][c]) << "frame " << f << " camera " << c;
+      if (subject_index[f][c] < 0) {
+        EXPECT_TRUE(std::isnan(selection.detections.u(f, c, 0)));
+        continue;
+      }
+      EXPECT_EQ(selection.detections.u(f, c, 3), people.people[f][c][subject_index[f][c]](3, 0));
+      EXPECT_LT(selection.error_px[f * 4 + c], 5.0);
+    }
+  }
+  EXPECT_FALSE(selection.tracked[0]);  // the first frame searches, the others follow the track
+  EXPECT_EQ(tracked, kFrames - 1);
+}
+
+TEST(SubjectSelection, StaysWithTheSamePersonWhenTwoAreSeenByEveryView) {
+  const CameraRig rig = ringRig(5);
+  const int kFrames = 30, kKeypoints = 15;
+  const std::vector<Eigen::Vector3d> shape = body(Eigen::Vector3d::Zero(), kKeypoints, 5);
+  mmc::PeopleDetections people;
+  people.camera_names = rig.names();
+  for (int k = 0; k < kKeypoints; ++k) people.keypoint_names.push_back("k" + std::to_string(k));
+  people.fps = 30.0;
+  std::mt19937 rng(7);
+  // Two people walk towards each other and pass 0.5 m apart; the first frame's choice must be kept.
+  std::vector<std::vector<int>> first_person(kFrames, std::vector<int>(5));
+  for (int f = 0; f < kFrames; ++f) {
+    const Eigen::Vector3d a(-0.6 + 0.04 * f, 0.25, 1.0), b(0.6 - 0.04 * f, -0.25, 1.0);
+    people.people.emplace_back(5);
+    for (int c = 0; c < 5; ++c) {
+      std::vector<Eigen::Vector3d> pa, pb;
+      for (const Eigen::Vector3d& p : shape) pa.push_back(a + p), pb.push_back(b + p);
+      const bool swap = std::uniform_int_distribution<int>(0, 1)(rng) == 1;
+      people.people[f][c].push_back(detect(rig[c], swap ? pb : pa, rng));
+      people.people[f][c].push_back(detect(rig[c], swap ? pa : pb, rng));
+      first_person[f][c] = swap ? 1 : 0;
+    }
+  }
+  const SubjectSelection selection = selectSubject(rig, people);
+  const bool is_a = selection.person(0, 0) == first_person[0][0];
+  for (int f = 0; f < kFrames; ++f) {
+    for (int c = 0; c < 5; ++c) {
+      EXPECT_EQ(selection.person(f, c), is_a ? first_person[f][c] : 1 - first_person[f][c]) << f << " " << c;
+    }
+  }
+}
+
+TEST(SubjectSelection, RejectsUnknownCamerasAndWrongKeypointCounts) {
+  const CameraRig rig = ringRig(2);
+  mmc::PeopleDetections people;
+  people.camera_names = {"cam0", "nowhere"};
+  people.keypoint_names = {"a", "b"};
+  people.people.assign(1, std::vector<std::vector<mmc::PeopleDetections::Person>>(2));
+  EXPECT_THROW(selectSubject(rig, people), mmc::Error);
+  people.camera_names = {"cam0", "cam1"};
+  people.people[0][1].push_back(mmc::PeopleDetections::Person::Zero(3, 3));
+  EXPECT_THROW(selectSubject(rig, people), mmc::Error);
+  people.people[0][1].clear();
+  const SubjectSelection nobody = selectSubject(rig, people);
+  EXPECT_EQ(nobody.person(0, 0), -1);
+  EXPECT_EQ(nobody.person(0, 1), -1);
 }
 
 // --- real data: caliscope ChArUco corners ------------------------------------------------------------------------

@@ -369,6 +369,40 @@ TEST(CalibrationExtrinsics, BoardPoseWithoutOpenCv) {
     ASSERT_TRUE(pose);
     EXPECT_LE(rms, 1e-6);
   }
+  // A non-planar target (the DLT path) and a tilted planar one (not in z = 0 of its frame).
+  const Camera& camera = synthetic.rig[1];
+  Eigen::Isometry3d world_from_object = Eigen::Isometry3d::Identity();
+  world_from_object.linear() = mmc::rotationFromRodrigues(Eigen::Vector3d(0.3, -0.2, 0.4));
+  world_from_object.translation() = Eigen::Vector3d(0.1, -0.1, 0.5);
+  const Eigen::Isometry3d tilt(Eigen::AngleAxisd(0.5, Eigen::Vector3d(1.0, 2.0, 0.5).normalized()));
+  for (const bool planar : {false, true}) {
+    BoardDetection detection;
+    for (int i = 0; i < 27; ++i) {
+      const Eigen::Vector3d grid(0.1 * (i % 3), 0.1 * ((i / 3) % 3), 0.1 * (i / 9));
+      const Eigen::Vector3d point =
+          planar ? Eigen::Vector3d(tilt * Eigen::Vector3d(grid.x(), grid.y() + 0.3 * grid.z(), 0.0)) : grid;
+      Eigen::Vector2d uv;
+      ASSERT_TRUE(camera.project(Eigen::Vector3d(world_from_object * point), uv));
+      detection.point_ids.push_back(i);
+      detection.points_in_board.push_back(point);
+      detection.pixels.push_back(uv);
+    }
+    double rms = -1.0;
+    const auto pose = mmc::calibration::estimateBoardPose(camera, detection, {}, &rms);
+    ASSERT_TRUE(pose) << (planar ? "planar" : "non-planar");
+    EXPECT_LE(rms, 1e-6);
+    const Eigen::Isometry3d expected = camera.cameraFromWorld() * world_from_object;
+    EXPECT_LE(angleBetween(pose->rotation(), expected.rotation()), 1e-6);
+    EXPECT_LE((pose->translation() - expected.translation()).norm(), 1e-8);
+  }
+  // Collinear points: no pose.
+  BoardDetection line;
+  for (int i = 0; i < 6; ++i) {
+    line.point_ids.push_back(i);
+    line.points_in_board.emplace_back(0.05 * i, 0.0, 0.0);
+    line.pixels.emplace_back(100.0 + 10.0 * i, 200.0);
+  }
+  EXPECT_FALSE(mmc::calibration::estimateBoardPose(camera, line));
 }
 
 // --- (e) bad input --------------------------------------------------------------------------------------------------

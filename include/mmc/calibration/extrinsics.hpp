@@ -15,7 +15,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <Eigen/SVD>
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <array>
@@ -48,12 +49,39 @@ inline Eigen::Matrix3d normalizingTransform2d(const std::vector<Eigen::Vector2d>
   return T;
 }
 
-/// The nearest rotation (Frobenius norm) to M, with det +1.
+/// The rotation of the polar decomposition M = R S (the nearest rotation to M in the Frobenius norm) for M with
+/// det M > 0, by Newton's iteration R <- (R + R^-T) / 2 (Higham 1986, "Computing the polar decomposition"), which
+/// converges quadratically; cheaper to compile than an SVD. Identity if M is singular.
 inline Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& M) {
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
-  return svd.matrixU() * D * svd.matrixV().transpose();
+  Eigen::Matrix3d R = M;
+  for (int iteration = 0; iteration < 50; ++iteration) {
+    const double det = R.determinant();
+    if (!(std::abs(det) > 1e-300) || !R.allFinite()) return Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d next = 0.5 * (R + R.inverse().transpose());
+    const double change = (next - R).cwiseAbs().maxCoeff();
+    R = next;
+    if (change < 1e-15) break;
+  }
+  return R;
+}
+
+/// The unit vector x minimising |A x| (the right singular vector of A's smallest singular value) by inverse
+/// iteration on the normal matrix A^T A, shifted by 1e-12 of its trace so that an exact null space stays solvable.
+/// Enough for the Hartley-normalised DLT systems here (at most 12 unknowns), and cheaper to compile than an SVD.
+inline Eigen::VectorXd smallestRightSingularVector(const Eigen::MatrixXd& A) {
+  Eigen::MatrixXd normal = A.transpose() * A;
+  normal.diagonal().array() += 1e-12 * normal.trace() + 1e-300;
+  const Eigen::LLT<Eigen::MatrixXd> llt(normal);
+  Eigen::VectorXd x = Eigen::VectorXd::Ones(normal.rows()).normalized();
+  for (int iteration = 0; iteration < 100; ++iteration) {
+    Eigen::VectorXd next = llt.solve(x);
+    next.normalize();
+    if (next.dot(x) < 0.0) next = -next;
+    const double change = (next - x).norm();
+    x = next;
+    if (change < 1e-14) break;
+  }
+  return x;
 }
 
 /// camera_from_plane of a plane z = 0 from normalised image coordinates: the DLT homography (Hartley-normalised)
@@ -70,8 +98,7 @@ inline std::optional<Eigen::Isometry3d> poseFromHomography(const std::vector<Eig
     A.row(2 * i) << -q.x(), -q.y(), -1.0, 0.0, 0.0, 0.0, x.x() * q.x(), x.x() * q.y(), x.x();
     A.row(2 * i + 1) << 0.0, 0.0, 0.0, -q.x(), -q.y(), -1.0, x.y() * q.x(), x.y() * q.y(), x.y();
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
-  const Eigen::Matrix<double, 9, 1> h = svd.matrixV().col(8);
+  const Eigen::VectorXd h = smallestRightSingularVector(A);
   Eigen::Matrix3d H_normalized;
   H_normalized << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
   const Eigen::Matrix3d H = T_image.inverse() * H_normalized * T_plane;
@@ -112,8 +139,7 @@ inline std::optional<Eigen::Isometry3d> poseFromDlt(const std::vector<Eigen::Vec
     A.row(2 * i) << X.transpose(), Eigen::RowVector4d::Zero(), -x.x() * X.transpose();
     A.row(2 * i + 1) << Eigen::RowVector4d::Zero(), X.transpose(), -x.y() * X.transpose();
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
-  const Eigen::Matrix<double, 12, 1> p = svd.matrixV().col(11);
+  const Eigen::VectorXd p = smallestRightSingularVector(A);
   Eigen::Matrix<double, 3, 4> P_normalized;
   P_normalized << p(0), p(1), p(2), p(3), p(4), p(5), p(6), p(7), p(8), p(9), p(10), p(11);
   const Eigen::Matrix<double, 3, 4> P = T_image.inverse() * P_normalized * T_object;
@@ -171,18 +197,20 @@ inline std::optional<Eigen::Isometry3d> estimateBoardPose(const Camera& camera, 
   const int n = static_cast<int>(points.size());
   if (n < std::max(options.min_points, 4)) return std::nullopt;
 
-  // The board's principal axes: plane_from_board = [V^T, -V^T c] with V the right singular vectors (det +1).
+  // The board's principal axes: plane_from_board = [V^T, -V^T c] with V the eigenvectors of the scatter matrix,
+  // widest first (det +1); the extents are the square roots of its eigenvalues.
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& p : points) centroid += p;
   centroid /= n;
-  Eigen::MatrixXd centered(n, 3);
-  for (int i = 0; i < n; ++i) centered.row(i) = (points[i] - centroid).transpose();
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(centered, Eigen::ComputeThinV);
-  const Eigen::Vector3d extent = svd.singularValues();
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) scatter += (p - centroid) * (p - centroid).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(scatter);  // eigenvalues in increasing order
+  const Eigen::Vector3d extent = eigen.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();
   if (!(extent(1) > options.planarity_ratio * extent(0))) return std::nullopt;  // all points on a line
   std::optional<Eigen::Isometry3d> camera_from_board;
   if (extent(2) <= options.planarity_ratio * extent(0)) {
-    Eigen::Matrix3d V = svd.matrixV();
+    Eigen::Matrix3d V = eigen.eigenvectors().rowwise().reverse();
     if (V.determinant() < 0.0) V.col(2) = -V.col(2);
     Eigen::Isometry3d plane_from_board = Eigen::Isometry3d::Identity();
     plane_from_board.linear() = V.transpose();

@@ -260,6 +260,9 @@ int runCalibrateExtrinsics(int argc, char** argv, std::ostream& out, std::ostrea
       check(board.cols > 0 && board.rows > 0 && board.square > 0.0, "--observations",
             "a folder of images or videos needs the board: --board, --cols, --rows, --square");
       const opencv::BoardSpec spec = boardSpec(board);
+      if (spec.type == opencv::BoardType::Chessboard)
+        out << "Note: a chessboard's corner order can flip between cameras (a half-turn symmetry); a ChArUco board "
+               "avoids it\n";
       for (std::size_t c = 0; c < rig.size(); ++c) {
         const Camera& camera = rig[c];
         const std::vector<std::string> sources = cameraSources(observations, camera.name());

@@ -324,6 +324,7 @@ inline void forEachFrame(
         if (!visit(source, index, frame)) return;
       }
     } else {
+      check(std::filesystem::is_regular_file(source), source, "no such image file");
       const cv::Mat image = cv::imread(source, cv::IMREAD_COLOR);
       check(!image.empty(), source, "cannot read the image");
       if (!visit(source, 0, image)) return;

@@ -6,9 +6,10 @@ add_library(mmc_tool_commands STATIC
   calibrate.cpp
   demo.cpp
   model_info.cpp
+  triangulate.cpp
 )
 target_include_directories(mmc_tool_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mmc_tool_commands PUBLIC mmc::mmc mmc::urdf mmc::toml mmc::opencv mmc::ceres PRIVATE CLI11::CLI11)
+target_link_libraries(mmc_tool_commands PUBLIC mmc::mmc mmc::urdf mmc::toml mmc::json mmc::opencv mmc::ceres PRIVATE CLI11::CLI11)
 # Where `mmc demo` looks for the models after ./models and $MMC_MODELS_DIR.
 target_compile_definitions(mmc_tool_commands PRIVATE
   MMC_INSTALL_MODELS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mmc/models")

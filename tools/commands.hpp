@@ -44,6 +44,13 @@ int runModel(int argc, char** argv, std::ostream& out, std::ostream& err);
 int runModelInfo(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// `mmc demo [--model MODEL] [--markers SET.toml]`: forward kinematics of the full-body model.
 int runDemo(int argc, char** argv, std::ostream& out, std::ostream& err);
+/// `mmc triangulate --calibration FILE --keypoints DIR_OR_FILE [--keypoint-set NAME] [--method dlt|robust]
+/// --out FILE.trc`: 3D marker trajectories from 2D keypoints.
+int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err);
+
+/// `relative` (e.g. "keypoints/body25b.toml") under $MMC_MODELS_DIR, ./models or the install location, the first
+/// that exists; otherwise an mmc::Error listing where it looked.
+std::string findModelFile(const std::string& relative);
 
 inline int runModel(int argc, char** argv) { return runModel(argc, argv, std::cout, std::cerr); }
 inline int runModelInfo(int argc, char** argv) { return runModelInfo(argc, argv, std::cout, std::cerr); }
@@ -59,6 +66,7 @@ inline const std::vector<Command>& commands() {
        runCalibrate},
       {"demo", "forward kinematics of the full-body model at two poses, with timings", runDemo},
       {"model", "inspect a model: 'mmc model info MODEL' lists bodies, coordinates, markers", runModel},
+      {"triangulate", "2D keypoints (OpenPose JSON or .npz) + calibration -> 3D trajectories (.trc)", runTriangulate},
   };
   return table;
 }

@@ -16,18 +16,11 @@
 #endif
 
 namespace mmc::tools {
-namespace {
-
-namespace fs = std::filesystem;
-using kinematics::Model;
-
-constexpr const char* kDefaultModel = "rajagopal_neck/rajagopal_neck.urdf";
-constexpr const char* kDefaultMarkers = "rajagopal_neck/markers_movi87.toml";
-constexpr double kRadiansPerDegree = 3.14159265358979323846 / 180.0;
 
 /// `relative` (inside a models folder) under $MMC_MODELS_DIR, ./models or the install location, the first that
 /// exists; otherwise an error listing where it looked.
 std::string findModelFile(const std::string& relative) {
+  namespace fs = std::filesystem;
   std::vector<std::string> folders;
   if (const char* env = std::getenv("MMC_MODELS_DIR"); env && *env) folders.push_back(env);
   folders.push_back("models");
@@ -38,8 +31,17 @@ std::string findModelFile(const std::string& relative) {
     if (fs::exists(candidate)) return candidate.string();
     searched += (searched.empty() ? "" : ", ") + candidate.string();
   }
-  throw Error(relative, str("not found (looked at ", searched, "); set MMC_MODELS_DIR or pass --model/--markers"));
+  throw Error(relative, str("not found (looked at ", searched, "); set MMC_MODELS_DIR or give a path"));
 }
+
+namespace {
+
+namespace fs = std::filesystem;
+using kinematics::Model;
+
+constexpr const char* kDefaultModel = "rajagopal_neck/rajagopal_neck.urdf";
+constexpr const char* kDefaultMarkers = "rajagopal_neck/markers_movi87.toml";
+constexpr double kRadiansPerDegree = 3.14159265358979323846 / 180.0;
 
 /// One coordinate set away from the default pose (degrees for rotations).
 struct PoseChange {

@@ -3,6 +3,11 @@
 
 #include "commands.hpp"
 
+#include <mmc/io/trc.hpp>
+
+#include <unistd.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -168,6 +173,55 @@ TEST(Tools, DemoRunsOnTheFullBodyModel) {
     EXPECT_NE(r.out.find(std::string("\n  ") + marker + " "), std::string::npos) << marker << "\n" << r.out;
   EXPECT_NE(r.out.find("Head above lowest heel: "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("us per evaluation"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace mmc::tools
+
+// `mmc triangulate` end to end on the Pose2Sim demo's Static trial (BODY_25B OpenPose JSON, Calib_qualisys.toml):
+// the DLT agrees with Pose2Sim's own .trc (Y-up: X_trc = Y_world, Y_trc = Z_world, Z_trc = X_world) to well under
+// 0.5 mm (median), and bad input gives exit 1 naming the file.
+namespace mmc::tools {
+namespace {
+
+const std::string kPose2SimSession =
+    std::string(MMC_SOURCE_DIR) + "/../shared/data/pose2sim-demo/demo_dde50b4/Pose2Sim/Demo/S00_Demo_Session";
+
+TEST(Tools, TriangulatePose2SimStaticMatchesPose2SimTrc) {
+  const std::string trial = kPose2SimSession + "/S00_P00_Participant/S00_P00_T00_StaticTrial";
+  const fs::path out = fs::temp_directory_path() / ("mmc_triangulate_" + std::to_string(::getpid()) + ".trc");
+  const Result r = run(runTriangulate, {"mmc triangulate", "--calibration",
+                                        kPose2SimSession + "/S00_Calibration/Calib_qualisys.toml", "--keypoints",
+                                        trial, "--keypoint-set", "BODY_25B", "--fps", "60", "--method", "dlt",
+                                        "--out", out.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const MarkerTrajectories ours = io::readTrc(out);
+  const MarkerTrajectories theirs = io::readTrc(trial + "/pose-3d/S00_P00_T00_StaticTrial_0-12.trc");
+  ASSERT_EQ(ours.frames, 12);
+  ASSERT_EQ(theirs.frames, 12);
+  std::vector<double> differences_mm;
+  for (int k = 0; k < theirs.numMarkers(); ++k) {
+    const auto it = std::find(ours.marker_names.begin(), ours.marker_names.end(), theirs.marker_names[k]);
+    ASSERT_NE(it, ours.marker_names.end()) << theirs.marker_names[k];
+    const int m = static_cast<int>(it - ours.marker_names.begin());
+    for (int f = 0; f < 12; ++f) {
+      const Eigen::Vector3d t = theirs.point(f, k);
+      const Eigen::Vector3d world(t.z(), t.x(), t.y());
+      if (!ours.point(f, m).allFinite() || !world.allFinite()) continue;
+      differences_mm.push_back(1000.0 * (ours.point(f, m) - world).norm());
+    }
+  }
+  ASSERT_GT(differences_mm.size(), 200u);
+  std::nth_element(differences_mm.begin(), differences_mm.begin() + differences_mm.size() / 2, differences_mm.end());
+  EXPECT_LT(differences_mm[differences_mm.size() / 2], 0.5);
+  fs::remove(out);
+
+  const Result missing = run(runTriangulate, {"mmc triangulate", "--calibration",
+                                              kPose2SimSession + "/S00_Calibration/Calib_qualisys.toml",
+                                              "--keypoints", "/no/such/folder", "--out", out.string()});
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_NE(missing.err.find("/no/such/folder"), std::string::npos) << missing.err;
+  EXPECT_FALSE(fs::exists(out));
 }
 
 }  // namespace

@@ -5,6 +5,9 @@
 #include <mmc/camera/camera.hpp>
 #include <mmc/core/types.hpp>
 #include <mmc/io/calibration_toml.hpp>
+#include <mmc/io/model_files.hpp>
+#include <mmc/io/openpose_json.hpp>
+#include <mmc/io/trc.hpp>
 #include <mmc/costs/reprojection.hpp>
 #include <mmc/triangulation/dlt.hpp>
 #include <mmc/triangulation/refine.hpp>
@@ -21,6 +24,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <random>
@@ -961,6 +965,155 @@ TEST(TriangulationRealData, CaliscopeCharucoCornerDistancesMatchTheBoard) {
                             return e[static_cast<std::size_t>(0.95 * (e.size() - 1))]; }(),
                 1e3 * median_to_caliscope);
   }
+}
+
+// --- real data: the Pose2Sim demo -----------------------------------------------------------------------------------
+
+const std::string kPose2SimSession = kData + "pose2sim-demo/demo_dde50b4/Pose2Sim/Demo/S00_Demo_Session/";
+const std::string kPose2SimParticipant = kPose2SimSession + "S00_P00_Participant/";
+
+/// The demo's BODY_25B detections of a trial, with the camera folders (cam1..cam4) named as the calibration's
+/// cameras (cam_01..cam_04), which Pose2Sim pairs by order.
+mmc::PeopleDetections pose2simPeople(const CameraRig& rig, const std::string& trial) {
+  const mmc::KeypointSet body25b =
+      mmc::io::readKeypointSet(std::string(MMC_SOURCE_DIR) + "/models/keypoints/body25b.toml");
+  mmc::PeopleDetections people = mmc::io::readOpenPoseSession(kPose2SimParticipant + trial + "/pose", body25b, 60.0);
+  EXPECT_EQ(people.camera_names, (std::vector<std::string>{"cam1", "cam2", "cam3", "cam4"}));
+  people.camera_names = rig.names();
+  return people;
+}
+
+/// Pose2Sim's .trc of a trial in mmc's world frame. The demo's .trc is Y-up with X_trc = Y_world, Y_trc = Z_world,
+/// Z_trc = X_world (a cyclic permutation, not OpenSim's rotation), so it is read as it is and permuted here.
+mmc::MarkerTrajectories pose2simTrc(const std::string& file) {
+  mmc::MarkerTrajectories trc = mmc::io::readTrc(file);
+  for (int f = 0; f < trc.frames; ++f) {
+    for (int m = 0; m < trc.numMarkers(); ++m) {
+      const Eigen::Vector3d p = trc.point(f, m);
+      trc.point(f, m) = Eigen::Vector3d(p.z(), p.x(), p.y());
+    }
+  }
+  return trc;
+}
+
+/// Pose2Sim's acceptance test of a triangulated point: the mean reprojection error (px) over the views with a
+/// likelihood >= 0.3 (the detections are those the point was triangulated from).
+double meanReprojectionErrorPx(const CameraRig& rig, const mmc::Detections& detections,
+                               const mmc::MarkerTrajectories& markers, int frame, int keypoint) {
+  double sum = 0.0;
+  int count = 0;
+  for (int c = 0; c < detections.numCameras(); ++c) {
+    if (!(detections.confidence(frame, c, keypoint) >= 0.3)) continue;
+    Eigen::Vector2d uv;
+    if (!rig.camera(detections.camera_names[c]).project(Eigen::Vector3d(markers.point(frame, keypoint)), uv)) continue;
+    sum += (uv - Eigen::Vector2d(detections.u(frame, c, keypoint), detections.v(frame, c, keypoint))).norm();
+    ++count;
+  }
+  return count > 0 ? sum / count : kNaN;
+}
+
+/// Distances between our points and Pose2Sim's, marker by marker (matched by name) and frame by frame; with
+/// `accept`, only the points for which accept(frame, keypoint) holds.
+std::vector<double> distancesToPose2Sim(const mmc::MarkerTrajectories& ours, const mmc::MarkerTrajectories& theirs,
+                                        int* missing_ours = nullptr,
+                                        const std::function<bool(int, int)>& accept = {}) {
+  EXPECT_EQ(ours.frames, theirs.frames);
+  std::vector<double> distances;
+  int missing = 0;
+  for (int m = 0; m < theirs.numMarkers(); ++m) {
+    const auto found = std::find(ours.marker_names.begin(), ours.marker_names.end(), theirs.marker_names[m]);
+    EXPECT_NE(found, ours.marker_names.end()) << theirs.marker_names[m];
+    if (found == ours.marker_names.end()) continue;
+    const int k = static_cast<int>(found - ours.marker_names.begin());
+    for (int f = 0; f < std::min(ours.frames, theirs.frames); ++f) {
+      if (!theirs.point(f, m).allFinite()) continue;
+      if (!ours.point(f, k).allFinite()) {
+        ++missing;
+        continue;
+      }
+      if (accept && !accept(f, k)) continue;
+      distances.push_back((ours.point(f, k) - theirs.point(f, m)).norm());
+    }
+  }
+  if (missing_ours) *missing_ours = missing;
+  return distances;
+}
+
+double percentile(std::vector<double> values, double q) {
+  std::sort(values.begin(), values.end());
+  return values[static_cast<std::size_t>(q * (values.size() - 1))];
+}
+
+TEST(TriangulationRealData, Pose2SimStaticTrialDltMatchesPose2SimTrc) {
+  const CameraRig rig = mmc::io::readCalibrationToml(kPose2SimSession + "S00_Calibration/Calib_qualisys.toml");
+  ASSERT_EQ(rig.size(), 4u);
+  const mmc::PeopleDetections people = pose2simPeople(rig, "S00_P00_T00_StaticTrial");
+  const SubjectSelection subject = selectSubject(rig, people);
+  TriangulationOptions options;
+  options.method = TriangulationMethod::kDlt;
+  options.dlt.min_weight = 0.3;  // Pose2Sim's likelihood_threshold in this demo's Config.toml
+  const mmc::MarkerTrajectories ours = triangulate(rig, subject.detections, options);
+  const mmc::MarkerTrajectories theirs = pose2simTrc(
+      kPose2SimParticipant + "S00_P00_T00_StaticTrial/pose-3d/S00_P00_T00_StaticTrial_0-12.trc");
+  ASSERT_EQ(theirs.numMarkers(), 21);
+  int missing = 0;
+  const std::vector<double> distances = distancesToPose2Sim(ours, theirs, &missing);
+  EXPECT_EQ(missing, 0);
+  ASSERT_EQ(distances.size(), 12u * 21u);
+  const double median_distance = median(distances);
+  EXPECT_LE(median_distance, 0.5e-3);
+  RecordProperty("median_to_pose2sim_mm", std::to_string(1e3 * median_distance));
+  std::printf("Pose2Sim Static trial, DLT vs Pose2Sim's .trc: median %.3f mm, 90th percentile %.3f mm, max %.3f mm "
+              "(%zu points)\n",
+              1e3 * median_distance, 1e3 * percentile(distances, 0.9), 1e3 * percentile(distances, 1.0),
+              distances.size());
+}
+
+TEST(TriangulationRealData, Pose2SimBalancingTrialPicksTheSubject) {
+  const CameraRig rig = mmc::io::readCalibrationToml(kPose2SimSession + "S00_Calibration/Calib_qualisys.toml");
+  const mmc::PeopleDetections people = pose2simPeople(rig, "S00_P00_T01_BalancingTrial");
+  int crowded_views = 0;
+  for (int f = 0; f < people.frames(); ++f) {
+    for (int c = 0; c < people.numCameras(); ++c) crowded_views += people.people[f][c].size() >= 2;
+  }
+  EXPECT_GT(crowded_views, 0);
+  const SubjectSelection subject = selectSubject(rig, people);
+  TriangulationOptions options;
+  options.method = TriangulationMethod::kDlt;
+  options.dlt.min_weight = 0.3;
+  const mmc::MarkerTrajectories ours = triangulate(rig, subject.detections, options);
+  const mmc::MarkerTrajectories theirs = pose2simTrc(
+      kPose2SimParticipant + "S00_P00_T01_BalancingTrial/pose-3d/S00_P00_T01_BalancingTrial_0-100.trc");
+  int missing = 0;
+  const std::vector<double> distances = distancesToPose2Sim(ours, theirs, &missing);
+  // In the views with 2-3 people, the person picked is the one whose triangulation is Pose2Sim's subject: any other
+  // choice would put points metres away.
+  int picked_in_crowded = 0;
+  for (int f = 0; f < people.frames(); ++f) {
+    for (int c = 0; c < people.numCameras(); ++c) {
+      if (people.people[f][c].size() >= 2) picked_in_crowded += subject.person(f, c) >= 0;
+    }
+  }
+  // Pose2Sim keeps a point triangulated from all its views when their mean reprojection error is <= 15 px; above
+  // that it drops views (camera-subset exclusion) or, with two views left, the point (then interpolates the gap).
+  // Where it kept all views, the points must be the same; the others differ by design.
+  const auto kept_by_pose2sim = [&](int f, int k) {
+    return meanReprojectionErrorPx(rig, subject.detections, ours, f, k) <= 15.0;
+  };
+  const std::vector<double> same_views = distancesToPose2Sim(ours, theirs, nullptr, kept_by_pose2sim);
+  const double median_distance = median(distances);
+  EXPECT_EQ(picked_in_crowded, crowded_views);
+  EXPECT_EQ(missing, 0);
+  EXPECT_LE(median_distance, 0.5e-3);
+  EXPECT_GT(same_views.size(), distances.size() / 2);
+  EXPECT_LE(median(same_views), 0.5e-3);
+  EXPECT_LT(percentile(same_views, 0.95), 1e-3);
+  std::printf("Pose2Sim Balancing trial: %d views with 2-3 people, subject picked in %d; vs Pose2Sim's .trc: median "
+              "%.3f mm over all %zu points (95th percentile %.1f mm: views Pose2Sim excluded); over the %zu points "
+              "whose views Pose2Sim kept (mean reprojection <= 15 px): median %.3f mm, 95th percentile %.3f mm\n",
+              crowded_views, picked_in_crowded, 1e3 * median_distance, distances.size(),
+              1e3 * percentile(distances, 0.95), same_views.size(), 1e3 * median(same_views),
+              1e3 * percentile(same_views, 0.95));
 }
 
 }  // namespace

@@ -4,7 +4,8 @@
 //   1. Tracking. When the subject was found in the previous frame, its triangulated skeleton (moved on at constant
 //      velocity when the frame before was found too) is the reference: in each
 //      view the person whose keypoints lie closest to the reference's reprojection (median over keypoints, px) is
-//      picked if that median is below max_reprojection_error_px. Two agreeing views or more keep the track; people
+//      picked if that median is below max_reprojection_error_px, or below max_relative_error of the person's size in
+//      the image (bounding-box diagonal), whichever is larger. Two agreeing views or more keep the track; people
 //      move a few millimetres between frames, so this keeps the choice stable and makes switching to a bystander
 //      cost a full reprojection error.
 //   2. Search, when there is no track (first frame, subject lost): every pair of views and every pair of people in
@@ -41,8 +42,12 @@ struct SubjectSelectionOptions {
   /// Keypoints with a lower confidence take no part in triangulating or scoring (Pose2Sim's default: 0.3).
   double confidence_threshold = 0.3;
   /// A person agrees with a reference skeleton when the median reprojection error over their common keypoints is
-  /// below this (px; Pose2Sim's association threshold: 20 px).
+  /// below this (px; Pose2Sim's association threshold: 20 px) ...
   double max_reprojection_error_px = 20.0;
+  /// ... or below this fraction of the person's size in the image (the diagonal of the bounding box of their
+  /// confident keypoints), so that a near, large person in a high-resolution view (where a 2D detector's errors
+  /// are larger in pixels) is not rejected. Another person a body width away is still several times farther.
+  double max_relative_error = 0.05;
   /// Keypoints a person and a reference need in common to be compared.
   int min_common_keypoints = 4;
   /// How fast the subject's root may move (m/s) when re-acquired after a gap (uses the detections' fps; 30 fps is
@@ -73,8 +78,14 @@ struct SubjectSelection {
 
 namespace detail {
 
-/// One person's keypoints in one view, undistorted for the DLT (weight 0 below the confidence threshold).
-using UndistortedPerson = std::vector<ViewObservation>;
+/// One person's keypoints in one view, undistorted for the DLT (weight 0 below the confidence threshold), and the
+/// diagonal of their bounding box (px).
+struct UndistortedPerson {
+  std::vector<ViewObservation> keypoints;
+  double extent = 0.0;
+
+  const ViewObservation& operator[](std::size_t k) const { return keypoints[k]; }
+};
 
 /// The undistorted pixel of a world point for P = K [R | t]; false when it is not in front of the camera.
 inline bool projectUndistorted(const ProjectionMatrix& P, const Eigen::Vector3d& point, Eigen::Vector2d& uv) {
@@ -163,13 +174,19 @@ inline SubjectSelection selectSubject(const CameraRig& rig, const PeopleDetectio
       for (const PeopleDetections::Person& person : people.people[f][c]) {
         check(person.rows() == num_keypoints, "selectSubject", "frame ", f, ", camera '", people.camera_names[c],
               "': a person has ", person.rows(), " keypoints, expected ", num_keypoints);
-        detail::UndistortedPerson undistorted(num_keypoints);
+        detail::UndistortedPerson undistorted;
+        undistorted.keypoints.resize(num_keypoints);
+        Eigen::Vector2d low = Eigen::Vector2d::Constant(inf), high = Eigen::Vector2d::Constant(-inf);
         for (int k = 0; k < num_keypoints; ++k) {
           const double confidence = person(k, 2);
-          if (confidence >= options.confidence_threshold) {
-            undistorted[k] = undistortObservation(*cameras[c], person(k, 0), person(k, 1), confidence);
-          }
+          if (!(confidence >= options.confidence_threshold)) continue;
+          ViewObservation& observation = undistorted.keypoints[k];
+          observation = undistortObservation(*cameras[c], person(k, 0), person(k, 1), confidence);
+          if (!(observation.weight > 0.0)) continue;
+          low = low.cwiseMin(Eigen::Vector2d(observation.u, observation.v));
+          high = high.cwiseMax(Eigen::Vector2d(observation.u, observation.v));
         }
+        if ((high - low).allFinite()) undistorted.extent = (high - low).norm();
         seen[c].push_back(std::move(undistorted));
       }
     }
@@ -188,7 +205,10 @@ inline SubjectSelection selectSubject(const CameraRig& rig, const PeopleDetectio
               detail::personError(projections[c], skeleton, seen[c][p], options.min_common_keypoints, scratch);
           if (e < error[c]) error[c] = e, pick[c] = static_cast<int>(p);
         }
-        if (pick[c] >= 0 && error[c] < options.max_reprojection_error_px) {
+        const double threshold =
+            pick[c] < 0 ? 0.0
+                        : std::max(options.max_reprojection_error_px, options.max_relative_error * seen[c][pick[c]].extent);
+        if (pick[c] >= 0 && error[c] < threshold) {
           ++agreeing;
           sum += error[c];
         } else {

@@ -110,6 +110,23 @@ TEST(FullBodyModel, CoordinatesMarkersAndGroups) {
   EXPECT_NEAR(data.marker_positions.col(model.findMarker("head")).z(), 1.6, 0.1);
 }
 
+TEST(KeypointSets, AllDetectorSetsLoadWithTheirSizes) {
+  // OpenPose BODY_25 and BODY_25B, Halpe-26, COCO-17 and MOVI-87, as models/keypoints defines them.
+  const std::vector<std::pair<std::string, int>> sets = {
+      {"body25", 25}, {"body25b", 25}, {"halpe26", 26}, {"coco17", 17}, {"movi87", 87}};
+  for (const auto& [file, size] : sets) {
+    const mmc::KeypointSet set = mmc::io::readKeypointSet(kRoot + "/models/keypoints/" + file + ".toml");
+    EXPECT_EQ(set.size(), size) << file;
+    EXPECT_FALSE(set.limbs.empty()) << file;
+    EXPECT_FALSE(set.left_right.empty()) << file;
+    for (const auto& [l, r] : set.left_right) EXPECT_NE(l, r) << file;
+  }
+  const mmc::KeypointSet body25 = mmc::io::readKeypointSet(kRoot + "/models/keypoints/body25.toml");
+  EXPECT_EQ(body25.index("CHip"), 8);  // OpenPose's MidHip
+  EXPECT_EQ(body25.index("RHeel"), 24);
+  EXPECT_EQ(body25.index("LShoulder"), 5);
+}
+
 TEST(FullBodyModel, OtherMarkerSetsLoad) {
   // Halpe-26 without eyes and ears (22), BODY_25B without eyes and ears (21), COCO-17 without eyes and ears (13).
   const std::vector<std::pair<std::string, int>> sets = {{"halpe26", 22}, {"body25b", 21}, {"coco17", 13}};

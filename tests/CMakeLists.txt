@@ -28,6 +28,7 @@ if(OpenCV_FOUND)
     camera/test_camera_models.cpp
     io/test_calibration_toml.cpp
     calibration/test_calibration.cpp
+    io/test_calibration_yaml.cpp
   )
   if(MMC_OPENCV_TEST_SOURCES)
     mmc_add_test(mmc_opencv_tests SOURCES ${MMC_OPENCV_TEST_SOURCES} LIBS mmc::toml mmc::ceres mmc::opencv ${OpenCV_LIBS}

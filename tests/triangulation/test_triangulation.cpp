@@ -416,13 +416,13 @@ TEST(RobustTriangulation, CameraWeightIsTheMedianOfItsPairWeights) {
   std::vector<ViewObservation> weighted = observations;
   for (int c = 0; c < 3; ++c) weighted[c].weight = weights[c];
   EXPECT_LT((point.point_in_world - triangulateDlt(projections, weighted).point_in_world).norm(), 1e-9);
-  // Pair points: three inverse iterations match the converged DLT (the reference above) far below the median's
-  // 0.01 mm tolerance (here, with a view 47 px off, within 0.1 um).
+  // Pair points: two inverse iterations match the converged DLT (the reference above) to nanometres for the
+  // consistent pair and within the median's 0.01 mm tolerance for the pairs with the view 47 px off.
   RobustWorkspace workspace;
   triangulateRobust(projections.data(), observations.data(), 3, {}, workspace);
   for (int p = 0; p < 3; ++p) {
     const Eigen::Vector3d batched(workspace.pair_x(p), workspace.pair_y(p), workspace.pair_z(p));
-    EXPECT_LT((batched - pairs[p]).norm(), 1e-7) << p;
+    EXPECT_LT((batched - pairs[p]).norm(), p == 0 ? 1e-8 : 1e-5) << p;
   }
 }
 

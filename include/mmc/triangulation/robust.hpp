@@ -161,10 +161,11 @@ inline GeometricMedian geometricMedian(const Eigen::Ref<const Eigen::ArrayXd>& x
 inline constexpr int kPairBlock = 4;
 
 /// The DLT of kPairBlock two-view problems at once, from the 10 distinct entries m[e][lane] of each normal matrix
-/// (order 00 10 20 30 11 21 31 22 32 33): the LDL^T of dlt.hpp's smallestEigenvector() and exactly three inverse
-/// iterations from e4 (the first gives the inhomogeneous solution; each further one multiplies the distance to the
-/// singular vector by lambda_1 / lambda_2, ~1e-4 for a pair seen at a useful angle: far below the median's 0.01 mm
-/// tolerance, even for a pair with a view 200 px off), then the same
+/// (order 00 10 20 30 11 21 31 22 32 33): the LDL^T of dlt.hpp's smallestEigenvector() and exactly two inverse
+/// iterations from e4. The first gives the inhomogeneous solution (W = 1), up to ~0.1 mm from the DLT's singular
+/// vector; the second multiplies that distance by lambda_1 / lambda_2: nanometres for a consistent pair, a few
+/// micrometres for a pair with a view ~50 px off (tests), which moves that pair's weight by ~1e-5, below the ~1e-4
+/// that the median's own 0.01 mm tolerance allows. (A third iteration costs 10 % of the frame.) Then the same
 /// degeneracy tests as solveNormalMatrix() (fixesThePoint() on the shifted pivots, a finite W). The lane loop has no
 /// branches so that it vectorises (2 lanes with SSE2, 4 with AVX).
 inline void solvePairBlock(const double (&m)[10][kPairBlock], double (&x)[kPairBlock], double (&y)[kPairBlock],
@@ -188,20 +189,18 @@ inline void solvePairBlock(const double (&m)[10][kPairBlock], double (&x)[kPairB
     double h2 = -l32 * h3;
     double h1 = -l21 * h2 - l31 * h3;
     double h0 = -l10 * h1 - l20 * h2 - l30 * h3;
-    // Iterations 2 and 3. No normalisation: each multiplies the norm by at most 1 / s = 1e12 / trace, and the trace
-    // of a pair with unit weights is ~ f^2 (1e6 px^2), so three stay below 1e18.
-    for (int iteration = 0; iteration < 2; ++iteration) {
-      const double y0 = h0 * i0;
-      const double z1 = h1 - l10 * h0;
-      const double y1 = z1 * i1;
-      const double z2 = h2 - l20 * h0 - l21 * z1;
-      const double y2 = z2 * i2;
-      const double z3 = h3 - l30 * h0 - l31 * z1 - l32 * z2;
-      h3 = z3 * i3;
-      h2 = y2 - l32 * h3;
-      h1 = y1 - l21 * h2 - l31 * h3;
-      h0 = y0 - l10 * h1 - l20 * h2 - l30 * h3;
-    }
+    // Iteration 2. No normalisation: an iteration multiplies the norm by at most 1 / s = 1e12 / trace, and the trace
+    // of a pair with unit weights is ~ f^2 (1e6 px^2).
+    const double y0 = h0 * i0;
+    const double z1 = h1 - l10 * h0;
+    const double y1 = z1 * i1;
+    const double z2 = h2 - l20 * h0 - l21 * z1;
+    const double y2 = z2 * i2;
+    const double z3 = h3 - l30 * h0 - l31 * z1 - l32 * z2;
+    h3 = z3 * i3;
+    h2 = y2 - l32 * h3;
+    h1 = y1 - l21 * h2 - l31 * h3;
+    h0 = y0 - l10 * h1 - l20 * h2 - l30 * h3;
     const double norm2 = h0 * h0 + h1 * h1 + h2 * h2 + h3 * h3;
     const double pivot_floor = kMinPivot * trace3;
     // Margins, tested after the loop: comparisons inside it keep GCC from vectorising it.
@@ -227,8 +226,9 @@ template <typename Map>
 double medianOf(double* values, int n, Map f) {
   const int middle = n / 2;
   if (n <= 32) {
-    // A camera's pairs: select by rank (the sorted position, ties broken by index), branch-free; twice as fast as
-    // nth_element or an insertion sort at this size, whose branches the random order mispredicts.
+    // A camera's pairs, up to 33 cameras: select by rank (the sorted position, ties broken by index), branch-free.
+    // It is O(n^2) per camera, but at these sizes faster than nth_element, whose branches the random order
+    // mispredicts (measured: 2x at 10 cameras, 10 % at 32). Above, nth_element keeps the weights O(C^2).
     double lower = 0.0, upper = 0.0;
     for (int i = 0; i < n; ++i) {
       const double value = values[i];
@@ -286,7 +286,8 @@ inline TriangulatedPoint triangulateRobust(const ProjectionMatrix* projections, 
   }
   if (used < 2) return result;
 
-  // 2. Every pair (DltSolver::kInverseIteration: in vectorised blocks, see detail::solvePairBlock()).
+  // 2. Every pair (DltSolver::kInverseIteration: two inverse iterations in vectorised blocks, see
+  //    detail::solvePairBlock(); kEigenSolver: the converged solution of each).
   int num_pairs = 0;
   if (options.solver == DltSolver::kEigenSolver) {
     for (int a = 0; a < used; ++a) {
@@ -447,7 +448,8 @@ class FrameTriangulator {
   int numCameras() const { return static_cast<int>(cameras_.size()); }
   const std::vector<ProjectionMatrix>& projections() const { return projections_; }
 
-  /// Undistorts the detections of one frame into `observations` (cameras x keypoints, camera-major).
+  /// Undistorts the detections of one frame into `observations` (cameras x keypoints, camera-major). Detections the
+  /// method will not use (confidence below its threshold) are left missing, (NaN, NaN, 0), without undistorting.
   void undistortFrame(const Detections& detections, int frame, std::vector<ViewObservation>& observations) const {
     const int num_keypoints = detections.numKeypoints();
     observations.resize(static_cast<std::size_t>(numCameras()) * num_keypoints);
@@ -455,9 +457,17 @@ class FrameTriangulator {
       const double* values = detections.values.data() + detections.index(frame, c, 0);
       ViewObservation* out = observations.data() + static_cast<std::size_t>(c) * num_keypoints;
       for (int k = 0; k < num_keypoints; ++k) {
-        out[k] = undistortObservation(*cameras_[c], values[3 * k], values[3 * k + 1], values[3 * k + 2]);
+        out[k] = usable(values[3 * k + 2])
+                     ? undistortObservation(*cameras_[c], values[3 * k], values[3 * k + 1], values[3 * k + 2])
+                     : ViewObservation{};
       }
     }
+  }
+
+  /// Whether the method uses a detection of this confidence (DLT: >= min_weight and > 0; robust: > threshold).
+  bool usable(double confidence) const {
+    if (options_.method == TriangulationMethod::kDlt) return confidence > 0.0 && confidence >= options_.dlt.min_weight;
+    return confidence > options_.robust.confidence_threshold;
   }
 
   /// Triangulates one keypoint of an undistorted frame (see undistortFrame()); `camera_weights` (optional, one per

@@ -51,6 +51,8 @@ int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// `relative` (e.g. "keypoints/body25b.toml") under $MMC_MODELS_DIR, ./models or the install location, the first
 /// that exists; otherwise an mmc::Error listing where it looked.
 std::string findModelFile(const std::string& relative);
+/// `mmc synth --out DIR [--config FILE] [--seed N] [--duration S] [--keypoints SETS]`: a synthetic session with truth.
+int runSynth(int argc, char** argv, std::ostream& out, std::ostream& err);
 
 inline int runModel(int argc, char** argv) { return runModel(argc, argv, std::cout, std::cerr); }
 inline int runModelInfo(int argc, char** argv) { return runModelInfo(argc, argv, std::cout, std::cerr); }
@@ -67,6 +69,8 @@ inline const std::vector<Command>& commands() {
       {"demo", "forward kinematics of the full-body model at two poses, with timings", runDemo},
       {"model", "inspect a model: 'mmc model info MODEL' lists bodies, coordinates, markers", runModel},
       {"triangulate", "2D keypoints (OpenPose JSON or .npz) + calibration -> 3D trajectories (.trc)", runTriangulate},
+      {"synth", "a synthetic gait-lab session with ground truth: 'mmc synth --out DIR [--config FILE] [--seed N]'",
+       runSynth},
   };
   return table;
 }

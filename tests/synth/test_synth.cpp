@@ -1,15 +1,32 @@
 // Tests of the synthetic gait lab (include/mmc/synth/) and of the .mot writer and reader (io/mot.hpp).
+#include <mmc/io/calibration_toml.hpp>
 #include <mmc/io/load_model.hpp>
+#include <mmc/io/model_files.hpp>
 #include <mmc/io/mot.hpp>
+#include <mmc/io/npy.hpp>
+#include <mmc/io/trc.hpp>
+#include <mmc/synth/anthropometry_data.hpp>
+#include <mmc/synth/config_toml.hpp>
 #include <mmc/synth/gait.hpp>
 #include <mmc/synth/gait_cycle.hpp>
 #include <mmc/synth/gait_cycle_data.hpp>
+#include <mmc/synth/observations.hpp>
 #include <mmc/synth/random.hpp>
+#include <mmc/synth/rig.hpp>
+#include <mmc/synth/session.hpp>
+#include <mmc/synth/subject.hpp>
+#include <mmc/synth/world.hpp>
+
+#if __has_include("commands.hpp")
+#include "commands.hpp"
+#define MMC_SYNTH_TEST_TOOL 1
+#endif
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -30,6 +47,22 @@ const mmc::kinematics::Model<double>& movi87Model() {
   static const mmc::kinematics::Model<double> model = mmc::io::loadModel(
       kRoot + "models/rajagopal_neck/rajagopal_neck.urdf", kRoot + "models/rajagopal_neck/markers_movi87.toml");
   return model;
+}
+const mmc::kinematics::Model<double>& halpe26Model() {
+  static const mmc::kinematics::Model<double> model = mmc::io::loadModel(
+      kRoot + "models/rajagopal_neck/rajagopal_neck.urdf", kRoot + "models/rajagopal_neck/markers_halpe26.toml");
+  return model;
+}
+
+/// The keypoint set `name` with the model carrying its markers, as `mmc synth` loads them.
+mmc::synth::KeypointSetModel keypointSetModel(const std::string& name) {
+  mmc::synth::KeypointSetModel m;
+  m.name = name;
+  m.model_file = "rajagopal_neck/rajagopal_neck.urdf";
+  m.marker_set_file = "rajagopal_neck/markers_" + name + ".toml";
+  m.keypoints = mmc::io::readKeypointSet(kRoot + "models/keypoints/" + name + ".toml");
+  m.model = mmc::io::loadModel(kRoot + "models/" + m.model_file, kRoot + "models/" + m.marker_set_file);
+  return m;
 }
 
 fs::path freshDirectory(const std::string& name) {
@@ -309,5 +342,450 @@ TEST(SynthGait, ImpairmentsChangeWhatTheySay) {
     EXPECT_NEAR(walk.achieved.step_width, 0.14, 0.003);
   }
 }
+
+// --- subjects -------------------------------------------------------------------------------------------------
+
+TEST(SynthSubject, EmbeddedRegressionsMatchAnsur) {
+  const auto& embedded = mmc::synth::ansurRegressions();
+  const char* files[2] = {"ANSUR_II_MALE_Public.csv", "ANSUR_II_FEMALE_Public.csv"};
+  for (int sex = 0; sex < 2; ++sex) {
+    const auto fitted = mmc::synth::fitAnthropometricRegression(kData + "seed-models/" + files[sex]);
+    EXPECT_EQ(fitted.samples, embedded[sex].samples);
+    EXPECT_NEAR(fitted.stature_mean, embedded[sex].stature_mean, 1e-9);
+    EXPECT_NEAR(fitted.weight_slope, embedded[sex].weight_slope, 1e-12);
+    EXPECT_LT((fitted.coefficients - embedded[sex].coefficients).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((fitted.residual_cholesky - embedded[sex].residual_cholesky).cwiseAbs().maxCoeff(), 1e-9);
+  }
+  EXPECT_EQ(embedded[0].samples, 4082);
+  EXPECT_EQ(embedded[1].samples, 1986);
+}
+
+TEST(SynthSubject, TheModelsStatureIsItsHeadTopPlusAFewCentimetres) {
+  const auto& model = halpe26Model();
+  mmc::kinematics::Data<double> data(model);
+  const Eigen::VectorXd q = model.defaultCoordinates();
+  mmc::kinematics::computeMarkers(model, data, q.data());
+  const double head_top = data.marker_positions(2, model.findMarker("Head"));
+  EXPECT_NEAR(head_top, 1.6715, 5e-4);
+  EXPECT_GT(mmc::synth::kModelStature - head_top, 0.01);
+  EXPECT_LT(mmc::synth::kModelStature - head_top, 0.05);
+}
+
+TEST(SynthSubject, StatureProportionsAsymmetryAndOffsetsWithinRanges) {
+  const auto& model = halpe26Model();
+  mmc::kinematics::Data<double> data(model);
+  mmc::synth::FootContacts feet(model);
+  const int head = model.findMarker("Head");
+  const mmc::synth::SubjectConfig config;
+  int women = 0;
+  double min_stature = 10, max_stature = 0;
+  for (std::uint64_t seed = 0; seed < 40; ++seed) {
+    const mmc::synth::SyntheticSubject s = mmc::synth::generateSubject(model, config, seed);
+    women += s.sex == mmc::synth::Sex::Female;
+    min_stature = std::min(min_stature, s.stature);
+    max_stature = std::max(max_stature, s.stature);
+    ASSERT_GE(s.stature, 1.50);
+    ASSERT_LE(s.stature, 1.95);
+    const double bmi = s.mass / (s.stature * s.stature);
+    EXPECT_GE(bmi, 17.0);
+    EXPECT_LE(bmi, 38.0);
+    const double overall = s.stature / mmc::synth::kModelStature;
+    for (int g = 0; g < s.body.numScaleGroups(); ++g) {
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_GE(s.body.group_scales(a, g), overall * 0.8 * (1 - 0.025) - 1e-12) << s.body.scale_group_names[g];
+        EXPECT_LE(s.body.group_scales(a, g), overall * 1.2 * (1 + 0.025) + 1e-12) << s.body.scale_group_names[g];
+      }
+      const std::string& name = s.body.scale_group_names[g];
+      if (name.size() > 2 && name.substr(name.size() - 2) == "_r") {
+        const int left = s.body.findScaleGroup(name.substr(0, name.size() - 2) + "_l");
+        ASSERT_GE(left, 0);
+        const double ratio = s.body.group_scales(1, left) / s.body.group_scales(1, g);
+        EXPECT_LE(std::abs(ratio - 1.0), 0.052) << name;  // (1 + a) / (1 - a) with |a| <= 2.5 %
+      }
+    }
+    // The scaled body's head-top keypoint stands at the stature minus a few cm (the model's proportion 0.983).
+    const Eigen::VectorXd q = model.defaultCoordinates();
+    mmc::kinematics::computeMarkers(model, data, q.data(), s.body.group_scales.data(), s.body.marker_offsets.data());
+    const auto c = feet(q.data(), s.body.group_scales.data());
+    const double floor = std::min({c[0][0].z(), c[0][1].z(), c[1][0].z(), c[1][1].z()});
+    const double ratio = (data.marker_positions(2, head) - floor) / s.stature;
+    EXPECT_GT(ratio, 0.955) << "seed " << seed;
+    EXPECT_LT(ratio, 1.005) << "seed " << seed;
+    // True markers within 2 cm of the model's placement; surface markers displaced along the skin.
+    for (int m = 0; m < model.numMarkers(); ++m) {
+      const Eigen::Vector3d d = s.marker_displacements.col(m);
+      EXPECT_LE(d.norm(), config.marker_offset_max + 1e-12);
+      const int g = model.scaleGroup(model.marker(m).body);
+      const Eigen::Vector3d scale = s.body.group_scales.col(g);
+      EXPECT_LT((s.body.marker_offsets.col(m) - model.marker(m).offset - d.cwiseQuotient(scale)).norm(), 1e-12);
+      const Eigen::Vector3d placed = model.marker(m).offset.cwiseProduct(scale);
+      const Eigen::Vector3d radial(placed.x(), 0.0, placed.z());
+      if (radial.norm() >= config.surface_marker_radius) EXPECT_NEAR(d.dot(radial.normalized()), 0.0, 1e-12);
+    }
+  }
+  EXPECT_GT(women, 10);
+  EXPECT_LT(women, 30);
+  EXPECT_LT(min_stature, 1.62);
+  EXPECT_GT(max_stature, 1.78);
+  // Deterministic, and a marker's displacement does not depend on the marker set.
+  const auto a = mmc::synth::generateSubject(model, config, 3), b = mmc::synth::generateSubject(model, config, 3);
+  EXPECT_EQ(a.body.group_scales, b.body.group_scales);
+  EXPECT_EQ(a.body.marker_offsets, b.body.marker_offsets);
+  const auto movi = mmc::synth::generateSubject(movi87Model(), config, 3);
+  EXPECT_EQ(movi.body.group_scales, a.body.group_scales);
+  mmc::synth::SubjectConfig fixed;
+  fixed.sex = "female";
+  fixed.stature = 1.55;
+  fixed.mass = 50;
+  const auto f = mmc::synth::generateSubject(model, fixed, 11);
+  EXPECT_EQ(f.sex, mmc::synth::Sex::Female);
+  EXPECT_EQ(f.stature, 1.55);
+  EXPECT_EQ(f.mass, 50);
+}
+
+// --- rig -------------------------------------------------------------------------------------------------------
+
+/// Per walkway position (m from its start) the number of cameras that see at least 90 % of the MOVI markers.
+std::vector<std::pair<double, int>> coverage(int cameras) {
+  const auto& model = movi87Model();
+  const mmc::synth::RoomConfig room;
+  mmc::synth::RigConfig config;
+  config.cameras = cameras;
+  const mmc::CameraRig rig = mmc::synth::makeRig(room, config, 1);
+  const mmc::synth::WalkPath path = mmc::synth::walkwayPath(room);
+  const mmc::synth::Walk walk =
+      mmc::synth::generateWalk(model, nullptr, 1.70, {}, path, path.length() / 1.0 - 0.05, 4.0);
+  mmc::kinematics::Data<double> data(model);
+  std::vector<std::pair<double, int>> result;
+  for (int f = 0; f < walk.motion.frames; ++f) {
+    mmc::kinematics::computeMarkers(model, data, walk.motion.row(f).data());
+    int seeing = 0;
+    for (std::size_t c = 0; c < rig.size(); ++c) {
+      int inside = 0;
+      for (int m = 0; m < model.numMarkers(); ++m) {
+        Eigen::Vector2d uv;
+        inside += mmc::synth::projectIntoImage(rig[c], data.marker_positions.col(m), uv);
+      }
+      seeing += inside >= 0.9 * model.numMarkers();
+    }
+    const Eigen::Vector2d pelvis(walk.motion.at(f, 0), -walk.motion.at(f, 2));
+    result.emplace_back((pelvis - path.start).norm(), seeing);
+  }
+  return result;
+}
+
+TEST(SynthRig, TenCamerasSeeTheSubjectAlongTheWalkwayFewerAtTheEnds) {
+  const mmc::synth::RoomConfig room;
+  const mmc::CameraRig rig = mmc::synth::makeRig(room, {}, 1);
+  ASSERT_EQ(rig.size(), 10u);
+  double f_min = 1e9, f_max = 0;
+  for (const mmc::Camera& camera : rig) {
+    EXPECT_EQ(camera.width(), 2048);
+    EXPECT_EQ(camera.height(), 1536);
+    EXPECT_EQ(camera.kind(), mmc::CameraModelKind::BrownConradyK1);
+    EXPECT_LT(camera.distortion()[0], 0.0);
+    const double f_mm = camera.intrinsics().fx * 3.45e-3;
+    f_min = std::min(f_min, f_mm);
+    f_max = std::max(f_max, f_mm);
+    const Eigen::Vector3d c = camera.centerInWorld();
+    EXPECT_GE(c.z(), 1.9);
+    EXPECT_LE(c.z(), 2.6);
+    EXPECT_LE(std::abs(c.x()), room.width / 2);
+    EXPECT_LE(std::abs(c.y()), room.depth / 2);
+  }
+  EXPECT_NEAR(f_min, 4.4, 1e-9);
+  EXPECT_NEAR(f_max, 12.0, 1e-9);
+  EXPECT_NEAR(mmc::synth::walkwayPath(room).length(), std::hypot(7.4, 8.0) - 0.8, 1e-12);
+
+  const auto ten = coverage(10);
+  int middle_max = 0, end_max = 0, min_all = 100;
+  for (const auto& [along, seeing] : ten) {
+    min_all = std::min(min_all, seeing);
+    if (along > 3.0 && along < 7.0) middle_max = std::max(middle_max, seeing);
+    if (along < 1.0 || along > 9.1) end_max = std::max(end_max, seeing);
+  }
+  EXPECT_GE(min_all, 3);        // at least three cameras everywhere on the walkway
+  EXPECT_GE(middle_max, 6);     // more in the middle of the room
+  EXPECT_LT(end_max, middle_max);  // fewer in the corners
+  const auto eight = coverage(8);
+  for (const auto& [along, seeing] : eight) {
+    if (along > 1.6 && along < 8.4) EXPECT_GE(seeing, 3) << along;
+    if (along < 1.0 || along > 9.1) EXPECT_LT(seeing, 3) << along;
+  }
+}
+
+TEST(SynthRig, ProjectionStopsWhereTheDistortionFolds) {
+  const mmc::CameraRig rig = mmc::synth::makeRig({}, {}, 1);
+  const mmc::Camera& camera = rig[8];  // 4.4 mm, k1 = -0.12
+  // A point far outside the field of view whose k1 projection would fold back into the image.
+  const Eigen::Vector3d ahead = camera.rotation().transpose() * (Eigen::Vector3d(2.5, 0.0, 1.0) - camera.translation());
+  Eigen::Vector2d uv;
+  ASSERT_TRUE(camera.project(ahead, uv));
+  EXPECT_GT(uv.x(), 0.0);
+  EXPECT_LT(uv.x(), 2048.0);  // folded into the image
+  EXPECT_FALSE(mmc::synth::projectIntoImage(camera, ahead, uv));
+}
+
+// --- observations ----------------------------------------------------------------------------------------------
+
+TEST(SynthObservations, NoiseFreeDetectionsAreTheProjectionsAndNoisyOnesLookLikeAPoseEstimator) {
+  const auto m = keypointSetModel("movi87");
+  mmc::synth::SessionConfig config;
+  config.duration = 2.0;
+  config.seed = 5;
+  config.observations.noise = false;
+  const auto clean = mmc::synth::generateSession(config, {m});
+  const auto& o = clean.sets[0].observations;
+  ASSERT_EQ(o.subject.frames, 60);
+  ASSERT_EQ(o.subject.numCameras(), 10);
+  double worst = 0;
+  long seen = 0, hidden = 0;
+  for (int f = 0; f < o.subject.frames; ++f) {
+    for (int c = 0; c < o.subject.numCameras(); ++c) {
+      for (int k = 0; k < o.subject.numKeypoints(); ++k) {
+        Eigen::Vector2d uv;
+        const bool inside = mmc::synth::projectIntoImage(clean.rig[c], o.truth.point(f, k), uv);
+        if (!inside) {
+          EXPECT_EQ(o.subject.confidence(f, c, k), 0.0);
+          EXPECT_TRUE(std::isnan(o.subject.u(f, c, k)));
+          continue;
+        }
+        if (!std::isfinite(o.subject.u(f, c, k))) continue;  // a view with too little of the person: not detected
+        ASSERT_EQ(o.subject.confidence(f, c, k), 1.0);
+        worst = std::max(worst, (uv - Eigen::Vector2d(o.subject.u(f, c, k), o.subject.v(f, c, k))).norm());
+        ++seen;
+        hidden += o.occluded[(static_cast<std::size_t>(f) * 10 + c) * 87 + k];
+      }
+    }
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_GT(seen, 20000);
+  // The body occludes itself: a good share of the visible keypoints (back markers, the far leg) is hidden.
+  EXPECT_GT(hidden, 0.2 * seen);
+  EXPECT_LT(hidden, 0.6 * seen);
+
+  config.observations.noise = true;
+  const auto noisy = mmc::synth::generateSession(config, {m});
+  const auto& n = noisy.sets[0].observations;
+  std::vector<double> visible_errors;
+  double conf_visible = 0, conf_hidden = 0;
+  long n_visible = 0, n_hidden = 0, swapped = 0, two_people = 0;
+  for (int f = 0; f < n.subject.frames; ++f) {
+    for (int c = 0; c < 10; ++c) {
+      swapped += n.identity_swapped[static_cast<std::size_t>(f) * 10 + c];
+      two_people += n.people.people[f][c].size() == 2;
+      if (n.identity_swapped[static_cast<std::size_t>(f) * 10 + c]) continue;
+      for (int k = 0; k < 87; ++k) {
+        const double conf = n.subject.confidence(f, c, k);
+        if (!(conf > 0) || !(o.subject.confidence(f, c, k) > 0)) continue;
+        const double e = std::hypot(n.subject.u(f, c, k) - o.subject.u(f, c, k), n.subject.v(f, c, k) - o.subject.v(f, c, k));
+        if (n.occluded[(static_cast<std::size_t>(f) * 10 + c) * 87 + k]) {
+          conf_hidden += conf;
+          ++n_hidden;
+        } else {
+          conf_visible += conf;
+          ++n_visible;
+          visible_errors.push_back(e);
+        }
+      }
+    }
+  }
+  ASSERT_GT(n_visible, 1000);
+  EXPECT_GT(conf_visible / n_visible, 0.85);
+  EXPECT_LT(conf_hidden / n_hidden, 0.45);
+  std::sort(visible_errors.begin(), visible_errors.end());
+  const double median = visible_errors[visible_errors.size() / 2];
+  EXPECT_NEAR(median, 2.0 * 1.1, 0.6);  // bivariate t_4 with scale 2 px: median radius ~ 2.3 px
+  // Heavy tails: beyond 5 scales (10 px) a Gaussian has ~4e-6, the t_4 about 0.7 % (+ the gross outliers).
+  const double beyond = std::count_if(visible_errors.begin(), visible_errors.end(), [](double e) { return e > 10.0; });
+  EXPECT_GT(beyond / visible_errors.size(), 0.002);
+  EXPECT_LT(beyond / visible_errors.size(), 0.03);
+  // The second person is seen in some views and sometimes taken for the subject.
+  EXPECT_GT(two_people, 20);
+  EXPECT_GT(swapped, 0);
+  EXPECT_LT(swapped, 0.1 * 600);
+}
+
+// --- configuration ---------------------------------------------------------------------------------------------
+
+TEST(SynthConfigToml, RoundTripDefaultsAndErrors) {
+  mmc::synth::SessionConfig config;
+  config.seed = 99;
+  config.gait.impairment = mmc::synth::Impairment::StiffKnee;
+  config.gait.affected_side = Side::Left;
+  config.keypoint_sets = {"movi87", "halpe26"};
+  config.second_person.start = {0.1, -0.2};
+  config.observations.noise_scale = 1.25;
+  const std::string text = mmc::synth::sessionConfigToml(config);
+  const mmc::synth::SessionConfig read = mmc::synth::sessionConfigFromToml(toml::parse(text), "test");
+  EXPECT_EQ(mmc::synth::sessionConfigToml(read), text);
+  EXPECT_EQ(read.seed, 99u);
+  EXPECT_EQ(read.gait.impairment, mmc::synth::Impairment::StiffKnee);
+  EXPECT_EQ(read.second_person.start, Eigen::Vector2d(0.1, -0.2));
+  // Defaults for what a file leaves out; a [result] table is ignored.
+  const auto partial = mmc::synth::sessionConfigFromToml(toml::parse("[gait]\nspeed = 1\n[result]\nx = 1\n"), "test");
+  EXPECT_EQ(partial.gait.speed, 1.0);
+  EXPECT_EQ(partial.rig.cameras, 10);
+  auto expectError = [](const std::string& text, const std::string& fragment) {
+    try {
+      mmc::synth::sessionConfigFromToml(toml::parse(text), "file.toml");
+      ADD_FAILURE() << text;
+    } catch (const mmc::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  expectError("[gait]\nsped = 1.0\n", "[gait] sped (line 2)");
+  expectError("[gait]\nspeed = \"fast\"\n", "expected a number");
+  expectError("[gait]\nimpairment = \"limp\"\n", "unknown impairment");
+  expectError("[camera]\nx = 1\n", "unknown section");
+  expectError("[second_person.subject]\nheight = 1\n", "[second_person.subject] height");
+}
+
+// --- session ---------------------------------------------------------------------------------------------------
+
+std::vector<std::pair<std::string, std::string>> folderContents(const fs::path& root) {
+  std::vector<std::pair<std::string, std::string>> files;
+  for (const auto& entry : fs::recursive_directory_iterator(root))
+    if (entry.is_regular_file()) files.emplace_back(fs::relative(entry.path(), root).string(), readText(entry.path()));
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+TEST(SynthSession, SameSeedGivesByteIdenticalFilesThatReadBack) {
+  const std::vector<mmc::synth::KeypointSetModel> models = {keypointSetModel("movi87"), keypointSetModel("coco17")};
+  mmc::synth::SessionConfig config;
+  config.seed = 7;
+  config.duration = 2.0;
+  config.rig.fps = 15.0;
+  config.rig.cameras = 3;
+  config.keypoint_sets = {"movi87", "coco17"};
+  const fs::path a = freshDirectory("session_a"), b = freshDirectory("session_b");
+  std::vector<std::string> stages;
+  const auto session = mmc::synth::generateSession(config, models, [&](const std::string& stage, double) {
+    if (stages.empty() || stages.back() != stage) stages.push_back(stage);
+  });
+  mmc::synth::writeSession(a, session, models);
+  mmc::synth::writeSession(b, mmc::synth::generateSession(config, models), models);
+  EXPECT_EQ(stages, (std::vector<std::string>{"subject", "gait", "observations movi87", "observations coco17"}));
+  const auto files_a = folderContents(a), files_b = folderContents(b);
+  // JSON per camera and frame per set; session, calibration, 3 truth files, 4 files per set.
+  ASSERT_EQ(files_a.size(), 3u * 30u * 2u + 13u);
+  ASSERT_EQ(files_a.size(), files_b.size());
+  std::uint64_t hash_a = 0, hash_b = 0;
+  for (std::size_t i = 0; i < files_a.size(); ++i) {
+    EXPECT_EQ(files_a[i].first, files_b[i].first);
+    EXPECT_TRUE(files_a[i].second == files_b[i].second) << files_a[i].first;
+    hash_a = mmc::synth::fnv1a(files_a[i].second, hash_a ^ mmc::synth::fnv1a(files_a[i].first));
+    hash_b = mmc::synth::fnv1a(files_b[i].second, hash_b ^ mmc::synth::fnv1a(files_b[i].first));
+  }
+  EXPECT_EQ(hash_a, hash_b);
+  config.seed = 8;  // another seed, another session
+  const auto other = mmc::synth::generateSession(config, models);
+  EXPECT_NE(other.walk.motion.values, session.walk.motion.values);
+  EXPECT_NE(other.sets[0].observations.subject.values, session.sets[0].observations.subject.values);
+
+  // The files read back to what was generated.
+  const mmc::CameraRig rig = mmc::io::readCalibrationToml(a / "calibration.toml", mmc::io::CalibrationTomlOptions{true});
+  ASSERT_EQ(rig.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(rig[i].rotation(), session.rig[i].rotation());
+    EXPECT_EQ(rig[i].distortion(), session.rig[i].distortion());
+  }
+  const mmc::io::MotFile mot = mmc::io::readMot(a / "truth" / "motion.mot");
+  ASSERT_EQ(mot.motion.frames, 30);
+  EXPECT_NEAR(mot.motion.fps, 15.0, 1e-6);
+  for (int f = 0; f < 30; f += 7)
+    for (int k = 0; k < mot.motion.numCoordinates(); ++k)
+      EXPECT_NEAR(mot.motion.at(f, k), session.walk.motion.at(f, k), 1e-9);
+  const auto walkway = mmc::synth::readWalkwayCsv(a / "truth" / "walkway.csv");
+  ASSERT_EQ(walkway.size(), session.walk.footfalls.size());
+  ASSERT_GE(walkway.size(), 3u);
+  for (const auto& row : walkway) {
+    if (!std::isnan(row.step_length)) EXPECT_NEAR(row.step_length, session.walk.requested.stride_length / 2, 1e-3);
+    if (!std::isnan(row.stride_length)) EXPECT_NEAR(row.stride_length, session.walk.requested.stride_length, 1e-3);
+    if (!std::isnan(row.step_width)) EXPECT_NEAR(row.step_width, session.walk.requested.step_width, 1e-3);
+  }
+  const auto subject = mmc::synth::readSubjectToml(a / "movi87" / "truth" / "subject.toml");
+  EXPECT_EQ(subject.body.scale_group_names, session.sets[0].subject.body.scale_group_names);
+  EXPECT_EQ(subject.body.marker_names, session.sets[0].subject.body.marker_names);
+  EXPECT_EQ(subject.body.group_scales, session.sets[0].subject.body.group_scales);
+  EXPECT_EQ(subject.body.marker_offsets, session.sets[0].subject.body.marker_offsets);
+  EXPECT_EQ(subject.stature, session.sets[0].subject.stature);
+  mmc::io::TrcReadOptions trc;
+  trc.axes = mmc::io::TrcAxes::kOpenSimYUp;
+  const mmc::MarkerTrajectories markers = mmc::io::readTrc(a / "movi87" / "truth" / "markers.trc", trc);
+  ASSERT_EQ(markers.frames, 30);
+  EXPECT_LT((markers.point(20, 5) - session.sets[0].markers.point(20, 5)).norm(), 1e-9);
+  const mmc::synth::SessionConfig recorded = mmc::synth::readSessionConfig(a / "session.toml");
+  EXPECT_EQ(recorded.seed, 7u);
+  EXPECT_EQ(recorded.keypoint_sets, config.keypoint_sets);
+  const mmc::Detections npz = mmc::io::readDetectionsNpz(a / "coco17" / "keypoints.npz");
+  const auto& expected = session.sets[1].observations.subject.values;
+  ASSERT_EQ(npz.values.size(), expected.size());
+  EXPECT_EQ(std::memcmp(npz.values.data(), expected.data(), expected.size() * sizeof(double)), 0);
+  for (const fs::path& dir : {a, b}) fs::remove_all(dir);
+}
+
+TEST(SynthSession, TrueMarkersOnDiskReprojectOntoTheNoiseFreeDetectionsOnDisk) {
+  const std::vector<mmc::synth::KeypointSetModel> models = {keypointSetModel("halpe26")};
+  mmc::synth::SessionConfig config;
+  config.seed = 3;
+  config.duration = 1.0;
+  config.rig.cameras = 3;
+  config.keypoint_sets = {"halpe26"};
+  config.observations.noise = false;
+  config.second_person.enabled = false;
+  const fs::path dir = freshDirectory("session_clean");
+  mmc::synth::writeSession(dir, mmc::synth::generateSession(config, models), models);
+  const mmc::CameraRig rig = mmc::io::readCalibrationToml(dir / "calibration.toml", mmc::io::CalibrationTomlOptions{true});
+  mmc::io::TrcReadOptions trc;
+  trc.axes = mmc::io::TrcAxes::kOpenSimYUp;
+  const mmc::MarkerTrajectories markers = mmc::io::readTrc(dir / "halpe26" / "truth" / "markers.trc", trc);
+  const mmc::Detections detections = mmc::io::readDetectionsNpz(dir / "halpe26" / "keypoints.npz");
+  double worst = 0;
+  int compared = 0;
+  for (int f = 0; f < detections.frames; ++f) {
+    for (int c = 0; c < detections.numCameras(); ++c) {
+      for (int k = 0; k < detections.numKeypoints(); ++k) {
+        if (!(detections.confidence(f, c, k) > 0)) continue;
+        int marker = -1;
+        for (int m = 0; m < markers.numMarkers(); ++m)
+          if (markers.marker_names[m] == detections.keypoint_names[k]) marker = m;
+        ASSERT_GE(marker, 0) << detections.keypoint_names[k];
+        Eigen::Vector2d uv;
+        ASSERT_TRUE(rig[c].project(Eigen::Vector3d(markers.point(f, marker)), uv));
+        worst = std::max(worst, (uv - Eigen::Vector2d(detections.u(f, c, k), detections.v(f, c, k))).norm());
+        ++compared;
+      }
+    }
+  }
+  EXPECT_GT(compared, 500);
+  EXPECT_LT(worst, 1e-6) << "worst reprojection " << worst << " px";
+  fs::remove_all(dir);
+}
+
+#ifdef MMC_SYNTH_TEST_TOOL
+TEST(SynthTool, WritesASession) {
+  const fs::path dir = freshDirectory("tool");
+  const fs::path config = dir / "config.toml";
+  std::ofstream(config) << "[session]\nduration = 0.5\n[rig]\ncameras = 2\n[second_person]\nenabled = false\n";
+  std::ostringstream out, err;
+  const int code = mmc::tools::runWithArgs(
+      mmc::tools::runSynth, {"mmc synth", "--out", (dir / "session").string(), "--config", config.string(), "--seed", "4"},
+      out, err);
+  EXPECT_EQ(code, 0) << err.str();
+  EXPECT_NE(out.str().find("observations movi87"), std::string::npos) << out.str();
+  EXPECT_TRUE(fs::exists(dir / "session" / "session.toml"));
+  EXPECT_TRUE(fs::exists(dir / "session" / "movi87" / "pose" / "cam02_json" / "cam02_000000000014_keypoints.json"));
+  EXPECT_EQ(mmc::synth::readSessionConfig(dir / "session" / "session.toml").seed, 4u);
+  std::ostringstream out2, err2;
+  EXPECT_EQ(mmc::tools::runWithArgs(mmc::tools::runSynth, {"mmc synth", "--out", (dir / "x").string(), "--config",
+                                                           (dir / "missing.toml").string()},
+                                    out2, err2),
+            1);
+  EXPECT_NE(err2.str().find("missing.toml"), std::string::npos) << err2.str();
+  fs::remove_all(dir);
+}
+#endif
 
 }  // namespace

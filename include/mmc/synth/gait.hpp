@@ -108,6 +108,8 @@ struct GaitConfig {
   double min_toe_clearance = 0.01;  ///< m; swing-phase sole clearance kept by adding circumduction when needed
   /// Fraction of double support over which the pelvis placement passes from the trailing to the leading foot.
   double double_support_blend = 0.35;
+  /// Gait phase of the walk's first frame, in cycles after a right heel strike (its fractional part is used).
+  double start_phase = 0.0;
   /// Fraction of the trunk's oscillation the neck cancels so the head stays level and pointed forward (head
   /// stabilisation in space during walking, Pozzo, Berthoz and Lefort 1990, Exp Brain Res 82).
   double head_stabilisation = 0.7;
@@ -755,9 +757,9 @@ inline std::vector<Footfall> footfallsOf(const Walker& walker) {
   return result;
 }
 
-/// Steady-state spatial parameters of footfalls along +X (local frame): mean stride, step lengths per side (the
-/// side's heel ahead of the previous contralateral heel), step width (lateral heel-to-heel distance) and the
-/// direction of progression (mean stride vector).
+/// Steady-state spatial parameters of footfalls (heel strike at t >= t_from): the direction of progression d (the
+/// mean stride vector, unit), mean stride length, mean step length per side along d (the side's heel ahead of the
+/// previous contralateral heel), and the mean step width, the lateral distance between successive heels (across d).
 struct StepSummary {
   double stride = 0.0, step[2] = {0.0, 0.0}, width = 0.0;
   Eigen::Vector2d direction = Eigen::Vector2d::UnitX();
@@ -765,35 +767,32 @@ struct StepSummary {
 };
 inline StepSummary summarizeSteps(const std::vector<Footfall>& footfalls, double t_from) {
   StepSummary s;
-  double stride_sum = 0.0, step_sum[2] = {0.0, 0.0}, width_sum = 0.0;
-  int strides = 0, steps[2] = {0, 0};
   Eigen::Vector2d direction_sum = Eigen::Vector2d::Zero();
-  for (std::size_t i = 1; i < footfalls.size(); ++i) {
-    const Footfall& f = footfalls[i];
-    if (f.heel_strike_time < t_from) continue;
-    const Footfall& previous = footfalls[i - 1];
-    if (previous.side != f.side) {
-      const int side = static_cast<int>(f.side);
-      step_sum[side] += f.heel.x() - previous.heel.x();
-      ++steps[side];
-      width_sum += std::abs(f.heel.y() - previous.heel.y());
-    }
-    for (std::size_t j = i - 1; j-- > 0;) {
-      if (footfalls[j].side == f.side) {
-        const Eigen::Vector2d d = (f.heel - footfalls[j].heel).head<2>();
-        stride_sum += d.norm();
-        direction_sum += d;
-        ++strides;
-        break;
-      }
-    }
+  double stride_sum = 0.0;
+  for (std::size_t i = 2; i < footfalls.size(); ++i) {
+    if (footfalls[i].heel_strike_time < t_from || footfalls[i - 2].side != footfalls[i].side) continue;
+    const Eigen::Vector2d d = (footfalls[i].heel - footfalls[i - 2].heel).head<2>();
+    direction_sum += d;
+    stride_sum += d.norm();
+    ++s.count;
   }
-  if (strides > 0) s.stride = stride_sum / strides;
+  if (s.count == 0) return s;
+  s.stride = stride_sum / s.count;
+  s.direction = direction_sum.normalized();
+  const Eigen::Vector2d across(-s.direction.y(), s.direction.x());
+  double step_sum[2] = {0.0, 0.0}, width_sum = 0.0;
+  int steps[2] = {0, 0};
+  for (std::size_t i = 1; i < footfalls.size(); ++i) {
+    if (footfalls[i].heel_strike_time < t_from || footfalls[i - 1].side == footfalls[i].side) continue;
+    const Eigen::Vector2d d = (footfalls[i].heel - footfalls[i - 1].heel).head<2>();
+    const int side = static_cast<int>(footfalls[i].side);
+    step_sum[side] += d.dot(s.direction);
+    ++steps[side];
+    width_sum += std::abs(d.dot(across));
+  }
   for (int k = 0; k < 2; ++k)
     if (steps[k] > 0) s.step[k] = step_sum[k] / steps[k];
   if (steps[0] + steps[1] > 0) s.width = width_sum / (steps[0] + steps[1]);
-  if (direction_sum.norm() > 0.0) s.direction = direction_sum.normalized();
-  s.count = strides;
   return s;
 }
 
@@ -893,8 +892,8 @@ inline GaitParameters resolveGaitParameters(const GaitConfig& config, double sta
 
 /// Generates a walk of `duration` s sampled at `fps` along `path` for the model scaled by `group_scales`
 /// (3 x model.numScaleGroups(), nullptr for unscaled) of a subject of `stature` m. The pattern's amplitude, a hip
-/// abduction offset and (for asymmetric steps) a hip flexion asymmetry are solved so that the steady-state stride
-/// length, step width and step lengths match the parameters; swing clearance below config.min_toe_clearance is
+/// abduction offset and a hip flexion asymmetry are solved so that the steady-state stride length, step width and
+/// the two step lengths (equal, or as asymmetric_steps asks) match the parameters; swing clearance below config.min_toe_clearance is
 /// raised by swing-phase hip abduction (circumduction). The walk is in steady state from t = 0 (the pelvis at
 /// path.start then), heading along the path. Throws mmc::Error for impossible parameters.
 inline Walk generateWalk(const kinematics::Model<double>& model, const double* group_scales, double stature,
@@ -922,8 +921,9 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     k.hip_rotation_correction = detail::stanceYawCorrection(model, feet, group_scales, cycle, parameters, config, k);
     return k;
   };
-  auto measure = [&](const detail::PatternKnobs& knobs_without_correction, bool clearance) {
-    const detail::PatternKnobs k = withYawCorrection(knobs_without_correction);
+  // `recompute_correction` false keeps the knobs' yaw correction (finite differences: it changes little).
+  auto measure = [&](const detail::PatternKnobs& knobs_in, bool clearance, bool recompute_correction = true) {
+    const detail::PatternKnobs k = recompute_correction ? withYawCorrection(knobs_in) : knobs_in;
     const detail::GaitPattern pattern(model, cycle, parameters, config, k);
     detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
     walker.simulate(3.3 * T);
@@ -936,31 +936,26 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     return Eigen::Vector3d(m.steps.stride - parameters.stride_length, m.steps.width - parameters.step_width,
                            (m.steps.step[0] - m.steps.step[1]) - target_difference);
   };
-  const bool solve_asymmetry = config.impairment == Impairment::AsymmetricSteps;
+  // The step lengths are always solved for: a subject's small left/right differences in segment lengths would
+  // otherwise make a healthy walk's steps differ by a few per cent. Newton steps with a forward-difference Jacobian.
   auto solve = [&]() {
     for (int iteration = 0; iteration < 12; ++iteration) {
-      const Measured m = measure(knobs, false);
+      const detail::PatternKnobs base = withYawCorrection(knobs);
+      const Measured m = measure(base, false, false);
       check(m.steps.count > 0, where, "the generated walk has no strides (the gait pattern does not progress)");
       const Eigen::Vector3d r = residual(m);
-      if (std::abs(r[0]) < 2e-4 && std::abs(r[1]) < 2e-4 && (!solve_asymmetry || std::abs(r[2]) < 2e-4)) return;
-      Eigen::Matrix3d J = Eigen::Matrix3d::Identity();
+      if (r.cwiseAbs().maxCoeff() < 2e-4) return;
+      Eigen::Matrix3d J;
       const double steps[3] = {0.01, 0.005, 0.005};
-      for (int j = 0; j < (solve_asymmetry ? 3 : 2); ++j) {
-        detail::PatternKnobs k = knobs;
+      for (int j = 0; j < 3; ++j) {
+        detail::PatternKnobs k = base;
         (j == 0 ? k.amplitude : j == 1 ? k.abduction : k.flexion_asymmetry) += steps[j];
-        J.col(j) = (residual(measure(k, false)) - r) / steps[j];
+        J.col(j) = (residual(measure(k, false, false)) - r) / steps[j];
       }
-      Eigen::Vector3d rr = r;
-      if (!solve_asymmetry) {
-        J.row(2).setZero();
-        J.col(2).setZero();
-        J(2, 2) = 1.0;
-        rr[2] = 0.0;
-      }
-      const Eigen::Vector3d dx = J.colPivHouseholderQr().solve(-rr);
+      const Eigen::Vector3d dx = J.colPivHouseholderQr().solve(-r);
       knobs.amplitude = std::clamp(knobs.amplitude + dx[0], 0.25, 2.0);
       knobs.abduction = std::clamp(knobs.abduction + dx[1], -0.3, 0.3);
-      if (solve_asymmetry) knobs.flexion_asymmetry = std::clamp(knobs.flexion_asymmetry + dx[2], -0.5, 0.5);
+      knobs.flexion_asymmetry = std::clamp(knobs.flexion_asymmetry + dx[2], -0.5, 0.5);
     }
   };
   solve();
@@ -997,8 +992,8 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   knobs = withYawCorrection(knobs);
   const detail::GaitPattern pattern(model, cycle, parameters, config, knobs);
   detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
-  const double warm_up = 1.5 * T;
-  // Start phase: random phases are the caller's business; the walk starts at t_local = warm_up.
+  // The walk's t = 0 is two cycles and the start phase after the first nominal right heel strike (steady state).
+  const double warm_up = (2.0 + detail::fractional(config.start_phase)) * T;
   walker.simulate(warm_up + duration + 0.5 * T);
   std::vector<Footfall> local = detail::footfallsOf(walker);
   const detail::StepSummary steps = detail::summarizeSteps(local, warm_up * 0.5);

@@ -1,0 +1,397 @@
+// Synthetic 2D detections: the true markers of people projected into every camera with the camera's own model,
+// with pose-estimator-like noise (heavy-tailed), confidences that drop where the body occludes itself or another
+// person (capsules around the segments), nothing outside the image, a second person who is sometimes taken for the
+// subject, and rare gross errors. Deterministic for a seed.
+#pragma once
+
+#include <mmc/camera/camera.hpp>
+#include <mmc/core/error.hpp>
+#include <mmc/core/keypoint_set.hpp>
+#include <mmc/core/subject.hpp>
+#include <mmc/core/types.hpp>
+#include <mmc/kinematics.hpp>
+#include <mmc/synth/random.hpp>
+#include <mmc/synth/rig.hpp>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace mmc::synth {
+
+/// Every knob of the observation model. Pixel noise is a bivariate Student-t: scale `noise_scale` px and
+/// `noise_dof` degrees of freedom (nu = 4: a few per cent of detections several scales off, as pose estimators
+/// give, where a Gaussian would give almost none).
+struct ObservationConfig {
+  bool noise = true;                   ///< false: exact projections, no outliers, swaps or dropouts (for checks)
+  double noise_scale = 2.0;            ///< px, scale of the Student-t of visible keypoints
+  double noise_dof = 4.0;              ///< nu of the Student-t
+  double occluded_noise_factor = 3.0;  ///< occluded keypoints are guessed: noise scale x this
+  double visible_confidence = 0.90;    ///< mean confidence of a visible keypoint (sd below, clamped to 0.5-1)
+  double visible_confidence_sd = 0.05;
+  double occluded_confidence = 0.35;   ///< mean confidence of an occluded keypoint (clamped to 0.05-0.7)
+  double occluded_confidence_sd = 0.12;
+  double image_margin = 0.0;           ///< px; keypoints closer to the border than this count as outside
+  double outlier_probability = 0.002;  ///< per keypoint and view: a gross error anywhere in the person's box
+  double left_right_swap_probability = 0.003;  ///< per person and view: all left/right keypoints exchanged
+  double dropout_probability = 0.005;  ///< per person and view: the detector misses the person
+  double min_visible_fraction = 0.3;   ///< a person is detected only if this fraction of keypoints is in the image
+  double second_person_detection_probability = 0.95;  ///< per view where the second person is in the image
+  /// Identity swaps in the subject's single-person detections (a tracker following the wrong person): per camera a
+  /// swap starts with this probability per frame when both people are detected there, and lasts a geometric
+  /// number of frames with this mean.
+  double identity_swap_start_probability = 0.01;
+  double identity_swap_mean_frames = 8.0;
+  double capsule_radius_scale = 1.0;   ///< scales every body capsule's radius
+};
+
+/// One person in the scene: the model (with the markers of the keypoint set), their body and their motion.
+struct ScenePerson {
+  const kinematics::Model<double>* model = nullptr;
+  const Subject* body = nullptr;  ///< scales and true marker offsets (model's marker order)
+  const Motion* motion = nullptr;  ///< model coordinates per frame
+};
+
+/// What the cameras saw.
+struct Observations {
+  /// The subject as a single-person tracker delivers it (identity swaps, outliers, dropouts included).
+  Detections subject;
+  /// Everyone detected in each image (the subject, the second person), ordered by bounding-box area, largest first.
+  PeopleDetections people;
+  /// frames x cameras: 1 where `subject` holds the second person's detection.
+  std::vector<std::uint8_t> identity_swapped;
+  /// frames x cameras x keypoints: 1 where the subject's keypoint is occluded (by the body or the other person).
+  std::vector<std::uint8_t> occluded;
+  /// The subject's true keypoints (world, m): frames x keypoints; NaN for keypoints without a model marker.
+  MarkerTrajectories truth;
+};
+
+/// A capsule around a body segment: the points within `radius` of the segment a-b (world, m).
+struct Capsule {
+  Eigen::Vector3d a, b;
+  double radius = 0.0;
+  int person = 0;
+};
+
+namespace detail {
+
+/// Closest distance between segments p0-p1 and q0-q1 (Ericson, Real-Time Collision Detection, 5.1.9).
+inline double segmentDistance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& q0,
+                              const Eigen::Vector3d& q1) {
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0.0, t = 0.0;
+  if (a <= 1e-18 && e <= 1e-18) return r.norm();
+  if (a <= 1e-18) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= 1e-18) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denominator = a * e - b * b;
+      s = denominator > 1e-18 ? std::clamp((b * f - c * e) / denominator, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0.0) {
+        t = 0.0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1.0) {
+        t = 1.0;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p0 + s * d1) - (q0 + t * d2)).norm();
+}
+
+/// The closest point to p on segment a-b.
+inline Eigen::Vector3d closestOnSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d d = b - a;
+  const double len2 = d.squaredNorm();
+  const double t = len2 > 1e-18 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+  return a + t * d;
+}
+
+}  // namespace detail
+
+/// The capsules of one person at one pose (call after forwardKinematics: `data` holds the poses and body scales):
+/// the body's segments from joint centre (body origin) to joint centre, radii from typical segment girths (m, for
+/// the unscaled 1.70 m model) times the segment's mean width scale: thigh 0.075, shank 0.05, foot 0.035, pelvis 0.11
+/// (hip joint to hip joint), trunk 0.13 (lumbar joint to 8 cm below the neck joint), head 0.10 (a sphere), upper arm
+/// 0.045, forearm 0.035, hand 0.03. Bodies the model lacks are skipped (names of the Rajagopal models).
+inline void appendCapsules(const kinematics::Model<double>& model, const kinematics::Data<double>& data, int person,
+                           double radius_scale, std::vector<Capsule>& out) {
+  auto origin = [&](const std::string& name, Eigen::Vector3d& p) {
+    const int b = model.findBody(name);
+    if (b < 0) return false;
+    p = data.world_from_body[b].t;
+    return true;
+  };
+  auto widthScale = [&](const std::string& name) {
+    const int b = model.findBody(name);
+    if (b < 0) return 1.0;
+    return 0.5 * (data.body_scale[b].x() + data.body_scale[b].z());
+  };
+  auto add = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius) {
+    out.push_back({a, b, radius * radius_scale, person});
+  };
+  auto pointOn = [&](const std::string& name, const Eigen::Vector3d& offset, Eigen::Vector3d& p) {
+    const int b = model.findBody(name);
+    if (b < 0) return false;
+    p = data.world_from_body[b].R * offset.cwiseProduct(data.body_scale[b]) + data.world_from_body[b].t;
+    return true;
+  };
+  Eigen::Vector3d a, b;
+  for (const std::string side : {"r", "l"}) {
+    if (origin("femur_" + side, a) && origin("tibia_" + side, b)) add(a, b, 0.075 * widthScale("femur_" + side));
+    if (origin("tibia_" + side, a) && origin("talus_" + side, b)) add(a, b, 0.05 * widthScale("tibia_" + side));
+    // Foot: from behind the ankle down to the forefoot (calcaneus origin to toes origin, raised to the foot's
+    // middle height).
+    if (pointOn("calcn_" + side, Eigen::Vector3d(0.02, 0.03, 0.0), a) && pointOn("toes_" + side, Eigen::Vector3d(0.0, 0.01, 0.0), b))
+      add(a, b, 0.035 * widthScale("calcn_" + side));
+    if (origin("humerus_" + side, a) && origin("ulna_" + side, b)) add(a, b, 0.045 * widthScale("humerus_" + side));
+    if (origin("ulna_" + side, a) && origin("hand_" + side, b)) add(a, b, 0.035 * widthScale("ulna_" + side));
+    if (origin("hand_" + side, a) && pointOn("hand_" + side, Eigen::Vector3d(0.0, -0.08, 0.0), b))
+      add(a, b, 0.03 * widthScale("hand_" + side));
+  }
+  if (origin("femur_r", a) && origin("femur_l", b)) add(a, b, 0.11 * widthScale("pelvis"));
+  if (origin("torso", a) && origin("head", b)) {
+    // Trunk from the lumbar joint up to 8 cm below the neck joint.
+    const Eigen::Vector3d top = b + (a - b).normalized() * 0.08;
+    add(a, top, 0.13 * widthScale("torso"));
+  }
+  if (pointOn("head", Eigen::Vector3d(0.02, 0.08, 0.0), a)) add(a, a, 0.10 * widthScale("head"));
+}
+
+/// Whether `point` (a keypoint of `person`) is hidden from a camera at `camera_center` by a capsule: a capsule whose
+/// surface the point lies on hides it when the point faces away from the camera (its outward direction points away
+/// by more than ~78 deg); a capsule deep inside which the point lies (a joint centre) is ignored; any other
+/// capsule hides it when the line of sight passes through it.
+inline bool occluded(const Eigen::Vector3d& point, const Eigen::Vector3d& camera_center,
+                     const std::vector<Capsule>& capsules) {
+  for (const Capsule& c : capsules) {
+    const Eigen::Vector3d closest = detail::closestOnSegment(point, c.a, c.b);
+    const Eigen::Vector3d n = point - closest;
+    const double d = n.norm();
+    if (d < c.radius + 0.03) {
+      if (d < 0.5 * c.radius) continue;  // inside: a joint centre of this segment
+      const Eigen::Vector3d to_camera = camera_center - point;
+      if (n.dot(to_camera) < -0.2 * d * to_camera.norm()) return true;  // on the far side of this segment
+      continue;
+    }
+    if (detail::segmentDistance(camera_center, point, c.a, c.b) < c.radius) return true;
+  }
+  return false;
+}
+
+namespace detail {
+
+/// One person's keypoints in one view before noise: pixels (NaN outside the image), and per keypoint whether it
+/// is occluded.
+struct ViewProjection {
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> uv;
+  std::vector<std::uint8_t> inside, hidden;
+  int inside_count = 0;
+  double box[4] = {0, 0, 0, 0};  ///< u_min, v_min, u_max, v_max of the inside keypoints
+};
+
+}  // namespace detail
+
+/// Generates the observations of `subject` (and, when given, `second`) by `rig` for `keypoints` at the motions'
+/// rate (both motions must have the same frames and fps). Keypoint k is the model marker of the same name (no
+/// marker: never observed, NaN with confidence 0). `progress` (may be empty) is called with the fraction done.
+inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, const ScenePerson& subject,
+                            const ScenePerson* second, const ObservationConfig& config, std::uint64_t seed,
+                            const std::function<void(double)>& progress = {}) {
+  const std::string where = "observe";
+  check(subject.model && subject.body && subject.motion, where, "the subject needs a model, a body and a motion");
+  const int frames = subject.motion->frames;
+  const double fps = subject.motion->fps;
+  check(fps > 0.0, where, "the motion needs a positive fps");
+  if (second) {
+    check(second->model && second->body && second->motion, where, "the second person needs a model, a body and a motion");
+    check(second->motion->frames == frames && second->motion->fps == fps, where,
+          "the second person's motion must have the subject's frames and fps");
+  }
+  const int num_cameras = static_cast<int>(rig.size());
+  const int K = keypoints.size();
+  std::vector<std::string> camera_names = rig.names();
+  Observations obs;
+  obs.subject = Detections(frames, camera_names, keypoints.names, fps);
+  obs.people.camera_names = camera_names;
+  obs.people.keypoint_names = keypoints.names;
+  obs.people.fps = fps;
+  obs.people.people.assign(frames, std::vector<std::vector<PeopleDetections::Person>>(num_cameras));
+  obs.identity_swapped.assign(static_cast<std::size_t>(frames) * num_cameras, 0);
+  obs.occluded.assign(static_cast<std::size_t>(frames) * num_cameras * K, 0);
+  obs.truth = MarkerTrajectories(frames, keypoints.names, fps);
+
+  const int num_people = second ? 2 : 1;
+  const ScenePerson* persons[2] = {&subject, second};
+  std::vector<std::vector<int>> marker_of(num_people, std::vector<int>(K, -1));
+  std::vector<kinematics::Data<double>> data;
+  for (int p = 0; p < num_people; ++p) {
+    const auto& model = *persons[p]->model;
+    check(persons[p]->body->numMarkers() == model.numMarkers() &&
+              persons[p]->body->numScaleGroups() == model.numScaleGroups(),
+          where, "person ", p, ": the body's markers and scale groups must be the model's");
+    check(persons[p]->motion->numCoordinates() == model.numCoordinates(), where, "person ", p,
+          ": the motion must hold the model's coordinates");
+    for (int k = 0; k < K; ++k) marker_of[p][k] = model.findMarker(keypoints.names[k]);
+    data.emplace_back(model);
+  }
+  // Independent streams: noise per camera and person, swaps per camera.
+  std::vector<Random> noise;
+  std::vector<Random> swaps;
+  for (int c = 0; c < num_cameras; ++c) {
+    for (int p = 0; p < num_people; ++p) noise.emplace_back(streamSeed(seed, str("observe/", camera_names[c], "/", p)));
+    swaps.emplace_back(streamSeed(seed, str("identity/", camera_names[c])));
+  }
+  std::vector<int> swap_left(num_cameras, 0);
+
+  std::vector<Eigen::Matrix3Xd> world(num_people);
+  std::vector<Capsule> capsules;
+  std::vector<detail::ViewProjection> views(num_people);
+  for (int f = 0; f < frames; ++f) {
+    capsules.clear();
+    for (int p = 0; p < num_people; ++p) {
+      const auto& model = *persons[p]->model;
+      const double* q = persons[p]->motion->values.data() + static_cast<std::size_t>(f) * model.numCoordinates();
+      kinematics::computeMarkers(model, data[p], q, persons[p]->body->group_scales.data(),
+                                 persons[p]->body->marker_offsets.data());
+      world[p] = data[p].marker_positions;
+      appendCapsules(model, data[p], p, config.capsule_radius_scale, capsules);
+    }
+    for (int k = 0; k < K; ++k) {
+      const int m = marker_of[0][k];
+      if (m < 0) continue;
+      obs.truth.point(f, k) = world[0].col(m);
+      obs.truth.pointConfidence(f, k) = 1.0;
+    }
+    for (int c = 0; c < num_cameras; ++c) {
+      const Camera& camera = rig[c];
+      const Eigen::Vector3d center = camera.centerInWorld();
+      std::vector<PeopleDetections::Person> detected(num_people);
+      std::vector<bool> is_detected(num_people, false);
+      for (int p = 0; p < num_people; ++p) {
+        Random& rng = noise[static_cast<std::size_t>(c) * num_people + p];
+        detail::ViewProjection& view = views[p];
+        view.uv.setConstant(K, 2, std::numeric_limits<double>::quiet_NaN());
+        view.inside.assign(K, 0);
+        view.hidden.assign(K, 0);
+        view.inside_count = 0;
+        view.box[0] = view.box[1] = std::numeric_limits<double>::infinity();
+        view.box[2] = view.box[3] = -std::numeric_limits<double>::infinity();
+        int with_marker = 0;
+        for (int k = 0; k < K; ++k) {
+          const int m = marker_of[p][k];
+          if (m < 0) continue;
+          ++with_marker;
+          const Eigen::Vector3d point = world[p].col(m);
+          Eigen::Vector2d uv;
+          if (!projectIntoImage(camera, point, uv, config.image_margin)) continue;
+          view.uv.row(k) = uv.transpose();
+          view.inside[k] = 1;
+          ++view.inside_count;
+          view.box[0] = std::min(view.box[0], uv.x());
+          view.box[1] = std::min(view.box[1], uv.y());
+          view.box[2] = std::max(view.box[2], uv.x());
+          view.box[3] = std::max(view.box[3], uv.y());
+          view.hidden[k] = occluded(point, center, capsules) ? 1 : 0;
+          if (p == 0) obs.occluded[(static_cast<std::size_t>(f) * num_cameras + c) * K + k] = view.hidden[k];
+        }
+        // The draws below happen for every person and view in the same order whatever is visible, so a change in
+        // one view does not shift the random numbers of the others.
+        const bool dropout = rng.bernoulli(config.dropout_probability);
+        const bool second_missed = !rng.bernoulli(config.second_person_detection_probability);
+        const bool flip = rng.bernoulli(config.left_right_swap_probability);
+        PeopleDetections::Person person(K, 3);
+        for (int k = 0; k < K; ++k) {
+          const double z1 = rng.normal(), z2 = rng.normal();
+          const double t_scale = rng.studentTRadialScale(config.noise_dof);
+          const double conf_z = rng.normal();
+          const bool outlier = rng.bernoulli(config.outlier_probability);
+          const double ou = rng.uniform(), ov = rng.uniform(), oc = rng.uniform();
+          if (!view.inside[k]) {
+            person.row(k) << Detections::kMissing, Detections::kMissing, 0.0;
+            continue;
+          }
+          double u = view.uv(k, 0), v = view.uv(k, 1), conf = 1.0;
+          if (config.noise) {
+            const bool hidden = view.hidden[k] != 0;
+            const double scale = config.noise_scale * (hidden ? config.occluded_noise_factor : 1.0) * t_scale;
+            u += scale * z1;
+            v += scale * z2;
+            conf = hidden ? std::clamp(config.occluded_confidence + config.occluded_confidence_sd * conf_z, 0.05, 0.7)
+                          : std::clamp(config.visible_confidence + config.visible_confidence_sd * conf_z, 0.5, 1.0);
+            if (outlier) {
+              const double w = view.box[2] - view.box[0], h = view.box[3] - view.box[1];
+              u = view.box[0] - 0.25 * w + 1.5 * w * ou;
+              v = view.box[1] - 0.25 * h + 1.5 * h * ov;
+              conf = 0.3 + 0.5 * oc;
+            }
+            // A noisy keypoint pushed out of the image is not reported.
+            if (u < -0.5 || v < -0.5 || u > camera.width() - 0.5 || v > camera.height() - 0.5) {
+              person.row(k) << Detections::kMissing, Detections::kMissing, 0.0;
+              continue;
+            }
+          }
+          person.row(k) << u, v, conf;
+        }
+        if (config.noise && flip) {
+          for (const auto& pair : keypoints.left_right) {
+            const Eigen::RowVector3d a = person.row(pair.first);
+            person.row(pair.first) = person.row(pair.second);
+            person.row(pair.second) = a;
+          }
+        }
+        const bool enough = with_marker > 0 && view.inside_count >= config.min_visible_fraction * with_marker;
+        bool found = enough && !(config.noise && dropout);
+        if (p == 1 && config.noise && second_missed) found = false;
+        if (p == 1 && !config.noise) found = enough;
+        is_detected[p] = found;
+        detected[p] = std::move(person);
+      }
+      // The tracker's subject: usually the subject, during an identity swap the second person.
+      Random& swap_rng = swaps[c];
+      const double start_draw = swap_rng.uniform();
+      const double length_draw = swap_rng.uniformPositive();
+      if (config.noise && num_people > 1) {
+        if (swap_left[c] == 0 && is_detected[0] && is_detected[1] && start_draw < config.identity_swap_start_probability) {
+          const double p_end = 1.0 / std::max(1.0, config.identity_swap_mean_frames);
+          swap_left[c] = p_end >= 1.0 ? 1 : 1 + static_cast<int>(std::floor(std::log(length_draw) / std::log1p(-p_end)));
+        }
+      } else {
+        swap_left[c] = 0;
+      }
+      int chosen = is_detected[0] ? 0 : -1;
+      if (swap_left[c] > 0) {
+        --swap_left[c];
+        if (is_detected[1]) chosen = 1;
+      }
+      if (chosen >= 0) {
+        obs.subject.view(f, c) = detected[chosen];
+        obs.identity_swapped[static_cast<std::size_t>(f) * num_cameras + c] = chosen == 1 ? 1 : 0;
+      }
+      // Everyone detected, largest box first.
+      std::vector<int> order;
+      for (int p = 0; p < num_people; ++p)
+        if (is_detected[p]) order.push_back(p);
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+        auto area = [&](int p) { return (views[p].box[2] - views[p].box[0]) * (views[p].box[3] - views[p].box[1]); };
+        return area(a) > area(b);
+      });
+      for (int p : order) obs.people.people[f][c].push_back(detected[p]);
+    }
+    if (progress && (f % 16 == 15 || f + 1 == frames)) progress(static_cast<double>(f + 1) / frames);
+  }
+  return obs;
+}
+
+}  // namespace mmc::synth

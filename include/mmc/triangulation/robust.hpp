@@ -16,8 +16,11 @@
 //      the final weights.
 // Differences from the pipeline's code, all deliberate: it enumerates the pairs of the first 8 cameras only (a
 // hard-coded range(1, 8)); here every pair of the C cameras is used. Its Weiszfeld step divides by d + 1e-9 mm;
-// here a point that coincides with the estimate is handled exactly (Vardi and Zhang 2000). It works in mm; here m.
-// The cost is O(C^2) pair solves and O(C^2) per Weiszfeld iteration: no camera subsets are enumerated.
+// here a point that coincides with the estimate is handled exactly (Vardi and Zhang 2000). It works in mm; here m
+// (the DLT's unit-norm constraint makes its noisy solution depend on the unit, at second order in the noise).
+// The cost is O(C^2) pair solves and O(C^2) per Weiszfeld iteration: no camera subsets are enumerated. (The
+// per-camera medians use a rank selection, O(C^2) per camera, up to 33 cameras, where it beats nth_element.)
+// Measured (mmc_bench_triangulation): 87 keypoints from 10 cameras in ~0.3 ms per frame on one core.
 #pragma once
 
 #include <mmc/camera/camera.hpp>
@@ -427,7 +430,8 @@ using TriangulationProgress = std::function<void(int, int)>;
 
 /// Triangulates the keypoints of whole frames of Detections with one rig: each detection is undistorted with its
 /// camera's own model, then each keypoint is triangulated with the chosen method. Holds the projection matrices and
-/// the scratch space, so that a frame does not allocate. Not thread-safe; use one per thread.
+/// the scratch space, so that a frame does not allocate. Keeps pointers to the rig's cameras: the rig must outlive
+/// it. Not thread-safe; use one per thread.
 class FrameTriangulator {
  public:
   /// `camera_names` are the Detections' cameras, in their order; each must be in the rig (mmc::Error otherwise).

@@ -65,6 +65,11 @@ class Random {
     return r * std::cos(angle);
   }
   double normal(double mean, double sigma) { return mean + sigma * normal(); }
+  /// n standard normals into out[0..n), drawn in index order. (Never draw two values as arguments of one call:
+  /// the order in which arguments are evaluated differs between compilers.)
+  void normals(double* out, int n) {
+    for (int i = 0; i < n; ++i) out[i] = normal();
+  }
   /// Normal truncated to [lo, hi] by rejection (falls back to clamping after 64 tries).
   double truncatedNormal(double mean, double sigma, double lo, double hi) {
     for (int i = 0; i < 64; ++i) {

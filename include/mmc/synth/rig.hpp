@@ -108,10 +108,11 @@ inline CameraRig makeRig(const RoomConfig& room, const RigConfig& config, std::u
   CameraRig rig;
   for (const CameraMount& mount : nominalCameraMounts(room, config.cameras)) {
     Random random(streamSeed(seed, "rig/" + mount.name));
-    const Eigen::Vector3d position =
-        mount.position + config.mount_jitter * Eigen::Vector3d(random.normal(), random.normal(), random.normal());
-    const Eigen::Vector3d target =
-        mount.target + config.mount_jitter * Eigen::Vector3d(random.normal(), random.normal(), random.normal());
+    Eigen::Vector3d position_jitter, target_jitter;
+    random.normals(position_jitter.data(), 3);
+    random.normals(target_jitter.data(), 3);
+    const Eigen::Vector3d position = mount.position + config.mount_jitter * position_jitter;
+    const Eigen::Vector3d target = mount.target + config.mount_jitter * target_jitter;
     const double f = mount.focal_length / config.pixel_size;
     CameraIntrinsics K;
     K.fx = K.fy = f;

@@ -97,12 +97,13 @@ inline SyntheticSubject generateSubject(const kinematics::Model<double>& model, 
         "expected 0 < stature_min <= stature_max, got ", config.stature_min, ", ", config.stature_max);
   SyntheticSubject s;
   Random random(streamSeed(seed, "subject"));
+  const bool drawn_female = random.bernoulli(config.female_fraction);  // drawn always: the later draws stay put
   if (config.sex == "male")
     s.sex = Sex::Male;
   else if (config.sex == "female")
     s.sex = Sex::Female;
   else if (config.sex == "random")
-    s.sex = random.bernoulli(config.female_fraction) ? Sex::Female : Sex::Male;
+    s.sex = drawn_female ? Sex::Female : Sex::Male;
   else
     throw Error(where, str("sex: expected male, female or random, got '", config.sex, "'"));
   const AnthropometricRegression& r = ansurRegressions()[static_cast<int>(s.sex)];
@@ -163,7 +164,8 @@ inline SyntheticSubject generateSubject(const kinematics::Model<double>& model, 
     const Eigen::Vector3d scale = g >= 0 ? Eigen::Vector3d(s.body.group_scales.col(g)) : Eigen::Vector3d::Ones();
     const Eigen::Vector3d placed = marker.offset.cwiseProduct(scale);  // physical position in the body frame
     const Eigen::Vector3d radial(placed.x(), 0.0, placed.z());
-    Eigen::Vector3d direction(stream.normal(), stream.normal(), stream.normal());
+    Eigen::Vector3d direction;
+    stream.normals(direction.data(), 3);
     const double u = stream.uniform();
     double length;
     if (radial.norm() >= config.surface_marker_radius) {

@@ -223,26 +223,34 @@ mmc::synth::WalkPath diagonal() {
   return path;
 }
 
-/// Largest horizontal movement (m) of each planted contact point (within 1 mm of the floor during its stance)
-/// away from where the walkway file puts it.
+/// Largest movement (m) of the planted contact points away from where the walkway file puts them: the heel while it
+/// is within 1 mm of the floor during its stance (horizontal), and the ball of the trailing foot in double support,
+/// from the other foot's heel strike to its own toe off (3D).
 struct Skating {
   double heel = 0.0;
   double ball = 0.0;
   int heel_samples = 0;
+  int ball_samples = 0;
 };
 Skating stanceSkating(const mmc::synth::Walk& walk, const mmc::kinematics::Model<double>& model,
                       const double* scales) {
   mmc::synth::FootContacts contacts(model);
   Skating s;
-  for (const mmc::synth::Footfall& f : walk.footfalls) {
+  for (std::size_t i = 0; i < walk.footfalls.size(); ++i) {
+    const mmc::synth::Footfall& f = walk.footfalls[i];
     const int side = static_cast<int>(f.side);
+    const double next_strike = i + 1 < walk.footfalls.size() ? walk.footfalls[i + 1].heel_strike_time : 1e9;
     for (int frame = 0; frame < walk.motion.frames; ++frame) {
       const double t = frame / walk.motion.fps;
       if (t < f.heel_strike_time || t > f.toe_off_time) continue;
-      const auto c = contacts(&walk.motion.values[static_cast<std::size_t>(frame) * walk.motion.numCoordinates()], scales);
+      const auto c = contacts(walk.motion.row(frame).data(), scales);
       if (c[side][0].z() < 1e-3) {
         s.heel = std::max(s.heel, (c[side][0] - f.heel).head<2>().norm());
         ++s.heel_samples;
+      }
+      if (t >= next_strike) {
+        s.ball = std::max(s.ball, (c[side][1] - f.toe).norm());
+        ++s.ball_samples;
       }
     }
   }
@@ -258,9 +266,12 @@ TEST(SynthGait, StanceHeelsStayPutAndStepsMatchTheParameters) {
   const mmc::synth::Walk walk = mmc::synth::generateWalk(model, nullptr, stature, config, diagonal(), 3.0, 60.0);
   ASSERT_EQ(walk.motion.frames, 180);
   ASSERT_GE(walk.footfalls.size(), 4u);
+  EXPECT_EQ(walk.forced_heel_strikes, 0);
   const Skating skating = stanceSkating(walk, model, nullptr);
   EXPECT_GT(skating.heel_samples, 20);
+  EXPECT_GT(skating.ball_samples, 5);
   EXPECT_LT(skating.heel, 0.005) << "heel skating " << skating.heel * 1e3 << " mm";
+  EXPECT_LT(skating.ball, 0.005) << "trailing ball skating " << skating.ball * 1e3 << " mm";
   // Step lengths along the path and widths across it, from the footfalls.
   const Eigen::Vector2d forward = (diagonal().end - diagonal().start).normalized();
   const Eigen::Vector2d left(-forward.y(), forward.x());
@@ -287,6 +298,29 @@ TEST(SynthGait, StanceHeelsStayPutAndStepsMatchTheParameters) {
   EXPECT_NEAR(std::abs((p1 - p0).dot(left)), 0.0, 0.05);  // lateral sway of the pelvis: a few cm
   // The swing foot clears the floor.
   EXPECT_GE(std::min(walk.min_toe_clearance[0], walk.min_toe_clearance[1]), config.min_toe_clearance - 1e-3);
+}
+
+TEST(SynthGait, PlantedFeetStayPutForGeneratedSubjectsAcrossSpeeds) {
+  // Scaled subjects (ANSUR proportions, left/right differences) from 0.6 to 1.4 m/s: heels within 5 mm while on
+  // the floor, the trailing ball within 8 mm in double support, no forced heel strike.
+  const auto& model = movi87Model();
+  double worst_heel = 0, worst_ball = 0;
+  const double speeds[] = {0.6, 1.0, 1.4};
+  for (int i = 0; i < 3; ++i) {
+    const auto subject = mmc::synth::generateSubject(model, {}, 20 + i);
+    mmc::synth::GaitConfig config;
+    config.speed = speeds[i];
+    const auto walk = mmc::synth::generateWalk(model, subject.body.group_scales.data(), subject.stature, config,
+                                               diagonal(), 2.5, 30.0);
+    EXPECT_EQ(walk.forced_heel_strikes, 0) << speeds[i];
+    const Skating s = stanceSkating(walk, model, subject.body.group_scales.data());
+    worst_heel = std::max(worst_heel, s.heel);
+    worst_ball = std::max(worst_ball, s.ball);
+    EXPECT_NEAR(walk.achieved.stride_length, walk.requested.stride_length, 1e-3);
+    EXPECT_NEAR(walk.step_length_right, walk.step_length_left, 1e-3);
+  }
+  EXPECT_LT(worst_heel, 0.005) << worst_heel * 1e3 << " mm";
+  EXPECT_LT(worst_ball, 0.008) << worst_ball * 1e3 << " mm";
 }
 
 TEST(SynthGait, PelvisAnglesRecomposeAfterTheHeadingTurn) {
@@ -392,15 +426,15 @@ TEST(SynthSubject, StatureProportionsAsymmetryAndOffsetsWithinRanges) {
     const double overall = s.stature / mmc::synth::kModelStature;
     for (int g = 0; g < s.body.numScaleGroups(); ++g) {
       for (int a = 0; a < 3; ++a) {
-        EXPECT_GE(s.body.group_scales(a, g), overall * 0.8 * (1 - 0.025) - 1e-12) << s.body.scale_group_names[g];
-        EXPECT_LE(s.body.group_scales(a, g), overall * 1.2 * (1 + 0.025) + 1e-12) << s.body.scale_group_names[g];
+        EXPECT_GE(s.body.group_scales(a, g), overall * 0.8 * (1 - 0.012) - 1e-12) << s.body.scale_group_names[g];
+        EXPECT_LE(s.body.group_scales(a, g), overall * 1.2 * (1 + 0.012) + 1e-12) << s.body.scale_group_names[g];
       }
       const std::string& name = s.body.scale_group_names[g];
       if (name.size() > 2 && name.substr(name.size() - 2) == "_r") {
         const int left = s.body.findScaleGroup(name.substr(0, name.size() - 2) + "_l");
         ASSERT_GE(left, 0);
         const double ratio = s.body.group_scales(1, left) / s.body.group_scales(1, g);
-        EXPECT_LE(std::abs(ratio - 1.0), 0.052) << name;  // (1 + a) / (1 - a) with |a| <= 2.5 %
+        EXPECT_LE(std::abs(ratio - 1.0), 0.0245) << name;  // (1 + a) / (1 - a) with |a| <= 1.2 %
       }
     }
     // The scaled body's head-top keypoint stands at the stature minus a few cm (the model's proportion 0.983).
@@ -420,7 +454,9 @@ TEST(SynthSubject, StatureProportionsAsymmetryAndOffsetsWithinRanges) {
       EXPECT_LT((s.body.marker_offsets.col(m) - model.marker(m).offset - d.cwiseQuotient(scale)).norm(), 1e-12);
       const Eigen::Vector3d placed = model.marker(m).offset.cwiseProduct(scale);
       const Eigen::Vector3d radial(placed.x(), 0.0, placed.z());
-      if (radial.norm() >= config.surface_marker_radius) EXPECT_NEAR(d.dot(radial.normalized()), 0.0, 1e-12);
+      if (radial.norm() >= config.surface_marker_radius) {
+        EXPECT_NEAR(d.dot(radial.normalized()), 0.0, 1e-12);
+      }
     }
   }
   EXPECT_GT(women, 10);
@@ -509,8 +545,12 @@ TEST(SynthRig, TenCamerasSeeTheSubjectAlongTheWalkwayFewerAtTheEnds) {
   EXPECT_LT(end_max, middle_max);  // fewer in the corners
   const auto eight = coverage(8);
   for (const auto& [along, seeing] : eight) {
-    if (along > 1.6 && along < 8.4) EXPECT_GE(seeing, 3) << along;
-    if (along < 1.0 || along > 9.1) EXPECT_LT(seeing, 3) << along;
+    if (along > 1.6 && along < 8.4) {
+      EXPECT_GE(seeing, 3) << along;
+    }
+    if (along < 1.0 || along > 9.1) {
+      EXPECT_LT(seeing, 3) << along;
+    }
   }
 }
 
@@ -701,9 +741,15 @@ TEST(SynthSession, SameSeedGivesByteIdenticalFilesThatReadBack) {
   ASSERT_EQ(walkway.size(), session.walk.footfalls.size());
   ASSERT_GE(walkway.size(), 3u);
   for (const auto& row : walkway) {
-    if (!std::isnan(row.step_length)) EXPECT_NEAR(row.step_length, session.walk.requested.stride_length / 2, 1e-3);
-    if (!std::isnan(row.stride_length)) EXPECT_NEAR(row.stride_length, session.walk.requested.stride_length, 1e-3);
-    if (!std::isnan(row.step_width)) EXPECT_NEAR(row.step_width, session.walk.requested.step_width, 1e-3);
+    if (!std::isnan(row.step_length)) {
+      EXPECT_NEAR(row.step_length, session.walk.requested.stride_length / 2, 1e-3);
+    }
+    if (!std::isnan(row.stride_length)) {
+      EXPECT_NEAR(row.stride_length, session.walk.requested.stride_length, 1e-3);
+    }
+    if (!std::isnan(row.step_width)) {
+      EXPECT_NEAR(row.step_width, session.walk.requested.step_width, 1e-3);
+    }
   }
   const auto subject = mmc::synth::readSubjectToml(a / "movi87" / "truth" / "subject.toml");
   EXPECT_EQ(subject.body.scale_group_names, session.sets[0].subject.body.scale_group_names);

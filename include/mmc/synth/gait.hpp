@@ -107,7 +107,7 @@ struct GaitConfig {
   double step_asymmetry = 0.25;   ///< asymmetric_steps: affected step = (1 - step_asymmetry * severity) x other step
   double min_toe_clearance = 0.01;  ///< m; swing-phase sole clearance kept by adding circumduction when needed
   /// Fraction of double support over which the pelvis placement passes from the trailing to the leading foot.
-  double double_support_blend = 0.35;
+  double double_support_blend = 0.1;
   /// Gait phase of the walk's first frame, in cycles after a right heel strike (its fractional part is used).
   double start_phase = 0.0;
   /// Fraction of the trunk's oscillation the neck cancels so the head stays level and pointed forward (head
@@ -152,6 +152,12 @@ struct Walk {
   double abduction_offset = 0.0;     ///< rad of hip abduction added to both hips for the step width
   double flexion_asymmetry = 0.0;    ///< rad of hip flexion added on the right, removed on the left
   double circumduction[2] = {0.0, 0.0};  ///< rad of swing-phase hip abduction added for clearance
+  double landing[2] = {0.0, 0.0};        ///< rad of late-stance knee flexion added so the other foot lands
+  double obliquity = 0.0;                ///< rad of constant pelvic list evening out a leg-length difference
+  /// Heel strikes of the walk that had to be forced because the swing foot hovered above the floor at its latest
+  /// time (the foot is then pulled down over the loading response and slides by up to a few cm). 0 in the tested
+  /// range of 0.6-1.4 m/s; some subjects below 0.6 m/s.
+  int forced_heel_strikes = 0;
 };
 
 namespace detail {
@@ -211,9 +217,21 @@ struct PatternKnobs {
   double abduction = 0.0;
   double flexion_asymmetry = 0.0;
   std::array<double, 2> circumduction = {0.0, 0.0};
+  /// Knee flexion (rad, with half as much ankle dorsiflexion) added to a side's stance leg in late single support,
+  /// lowering the pelvis so that the other foot comes down in time (where it would otherwise hover: small steps).
+  std::array<double, 2> landing = {0.0, 0.0};
+  /// Constant pelvic list (rad, about world +X: positive lowers the right side) that evens out a leg-length
+  /// difference at heel strike.
+  double obliquity = 0.0;
   /// Hip rotation added over each side's stance (by the side's own phase) so that the planted foot keeps its
   /// heading; see stanceYawCorrection().
   std::array<PhaseTable, 2> hip_rotation_correction;
+  /// Hip flexion, knee, ankle and hip adduction added to the trailing leg in double support (by the side's phase) so that its
+  /// planted point stays put while the pelvis follows the leading foot; see doubleSupportCorrection().
+  std::array<PhaseTable, 2> hip_flexion_correction;
+  std::array<PhaseTable, 2> knee_correction;
+  std::array<PhaseTable, 2> ankle_correction;
+  std::array<PhaseTable, 2> hip_adduction_correction;
 };
 
 /// The joint angles of the walk as a function of time (all model coordinates but the pelvis translations, which
@@ -287,16 +305,17 @@ class GaitPattern {
     for (int side = 0; side < 2; ++side) {
       const Side s = static_cast<Side>(side);
       const double psi = warped(phase(s, t));
+      const FourierBasis basis(psi, 8);
       const Leg& leg = legs_[side];
       const bool affected = s == config_.affected_side;
       // Swing of the normative cycle: toe off at cycle.toe_off_phase to heel strike at 1.
       const double swing = detail::phaseWindow(psi, cycle_.toe_off_phase + 0.02, 0.98, 0.05);
       const double sign = side == 0 ? 1.0 : -1.0;
-      double hip = hip_flexion_->mean + A * (hip_flexion_->evaluate(psi) - hip_flexion_->mean) +
+      double hip = hip_flexion_->mean + A * (hip_flexion_->evaluate(basis) - hip_flexion_->mean) +
                    sign * knobs_.flexion_asymmetry;
-      double adduction = hip_adduction_->evaluate(psi) - knobs_.abduction - knobs_.circumduction[side] * swing;
-      double knee = knee_min_ + K * (knee_->evaluate(psi) - knee_min_);
-      double ankle = ankle_->mean + K * (ankle_->evaluate(psi) - ankle_->mean);
+      double adduction = hip_adduction_->evaluate(basis) - knobs_.abduction - knobs_.circumduction[side] * swing;
+      double knee = knee_min_ + K * (knee_->evaluate(basis) - knee_min_);
+      double ankle = ankle_->mean + K * (ankle_->evaluate(basis) - ankle_->mean);
       if (affected) {
         switch (config_.impairment) {
           case Impairment::FootDrop: {
@@ -317,26 +336,30 @@ class GaitPattern {
             break;
         }
       }
-      q[leg.hip_flexion] = hip;
-      q[leg.hip_adduction] = adduction;
-      q[leg.hip_rotation] = hip_rotation_->evaluate(psi) + knobs_.hip_rotation_correction[side].evaluate(phase(s, t));
-      q[leg.knee] = std::max(0.0, knee);
-      q[leg.ankle] = ankle;
-      q[leg.subtalar] = subtalarCurve().evaluate(psi);
+      const double own_phase = phase(s, t);
+      q[leg.hip_flexion] = hip + knobs_.hip_flexion_correction[side].evaluate(own_phase);
+      q[leg.hip_adduction] = adduction + knobs_.hip_adduction_correction[side].evaluate(own_phase);
+      q[leg.hip_rotation] = hip_rotation_->evaluate(basis) + knobs_.hip_rotation_correction[side].evaluate(own_phase);
+      const double landing = knobs_.landing[side] * detail::phaseWindow(detail::fractional(own_phase), 0.40, 0.60, 0.05);
+      q[leg.knee] = std::max(0.0, knee + landing + knobs_.knee_correction[side].evaluate(own_phase));
+      q[leg.ankle] = ankle + 0.5 * landing + knobs_.ankle_correction[side].evaluate(own_phase);
+      q[leg.subtalar] = subtalarCurve().evaluate(basis);
       q[leg.mtp] = 0.0;
       for (int j = 0; j < 5; ++j) {
         const FourierCurve& f = *arm_[j];
         const double gain = (j == 0 ? A : 1.0) * arm_swing_;
-        q[leg.arm[j]] = f.mean + gain * (f.evaluate(psi) - f.mean);
+        q[leg.arm[j]] = f.mean + gain * (f.evaluate(basis) - f.mean);
       }
     }
     // Axial: pelvis and lumbar on the right phase (unwarped: their events are both heel strikes).
     const double phi = phase(Side::Right, t);
+    const FourierBasis axial_basis(phi, 8);
     double trunk_deviation[3] = {0.0, 0.0, 0.0};  // about the tilt, list and rotation axes
     for (std::size_t i = 0; i < axial_.size(); ++i) {
       const FourierCurve& f = *axial_curves_[i];
-      double value = f.evaluate(phi);
+      double value = f.evaluate(axial_basis);
       if (i == 2) value *= A;  // pelvis rotation grows with the step
+      if (i == 1) value += knobs_.obliquity;
       q[axial_[i]] = value;
       trunk_deviation[i % 3] += value - f.mean;
     }
@@ -470,6 +493,99 @@ inline std::array<PhaseTable, 2> stanceYawCorrection(const kinematics::Model<dou
   return correction;
 }
 
+/// The trailing-leg correction that keeps both feet planted in double support. With the leading foot planted, the
+/// trailing foot's planted point moves by how far the measured angles (from another body, with a rigid foot) fail
+/// to close the loop between the two feet: a few cm forward over pre-swing. Over each side's pre-swing (by its
+/// phase: from the contralateral heel strike at `contralateral_strike[side]` to toe off) its hip flexion and
+/// adduction, knee and ankle angles are changed so that the vector from the leading foot's contact point to the
+/// trailing foot's stays what it was at the strike (damped least squares, minimum-norm steps: the trailing leg is
+/// nearly straight there, so hip and knee alone cannot lengthen it; 256 phase samples); after toe off the change
+/// fades out over 10 % of the cycle.
+inline void doubleSupportCorrection(const kinematics::Model<double>& model, const FootGeometry& feet,
+                                    const double* group_scales, const GaitCycle& cycle,
+                                    const GaitParameters& parameters, const GaitConfig& config,
+                                    const std::array<double, 2>& contralateral_strike, PatternKnobs& knobs) {
+  constexpr int kSamples = 256;
+  kinematics::Data<double> data(model);
+  Eigen::VectorXd q(model.numCoordinates());
+  for (int side = 0; side < 2; ++side) {
+    knobs.hip_flexion_correction[side].values.assign(kSamples, 0.0);
+    knobs.knee_correction[side].values.assign(kSamples, 0.0);
+    knobs.ankle_correction[side].values.assign(kSamples, 0.0);
+    knobs.hip_adduction_correction[side].values.assign(kSamples, 0.0);
+  }
+  const GaitPattern nominal(model, cycle, parameters, config, knobs);
+  const double T = nominal.period(), toe_off = nominal.stanceFraction(), fade = 0.10;
+  auto contacts = [&](const double* coordinates) {
+    kinematics::forwardKinematics(model, data, coordinates, group_scales);
+    std::array<std::array<Eigen::Vector3d, 2>, 2> c;
+    for (int side = 0; side < 2; ++side) {
+      const auto& pose = data.world_from_body[feet.calcn[side]];
+      const Eigen::Vector3d& scale = data.body_scale[feet.calcn[side]];
+      for (int i = 0; i < 2; ++i) c[side][i] = pose.R * feet.offset[side][i].cwiseProduct(scale) + pose.t;
+    }
+    return c;
+  };
+  for (int side = 0; side < 2; ++side) {
+    const int other = 1 - side;
+    const double offset = side == 1 ? 0.5 : 0.0;
+    const double a = contralateral_strike[side];
+    if (!(a > 0.3 && a < toe_off)) continue;
+    const std::string suffix = side == 0 ? "_r" : "_l";
+    const int joints[4] = {model.findCoordinate("hip_flexion" + suffix), model.findCoordinate("knee_angle" + suffix),
+                           model.findCoordinate("ankle_angle" + suffix), model.findCoordinate("hip_adduction" + suffix)};
+    // Contact points at the contralateral strike: the leading foot's lower point (where it lands), the trailing
+    // foot's ball (it rolls over the ball in pre-swing).
+    nominal.coordinates((a + offset) * T, q.data(), false);
+    const auto c0 = contacts(q.data());
+    const int lead = c0[other][0].z() <= c0[other][1].z() ? 0 : 1;
+    const int trail = 1;
+    const Eigen::Vector3d target = c0[side][trail] - c0[other][lead];
+    Eigen::Vector4d delta = Eigen::Vector4d::Zero();  // hip flexion, knee, ankle, hip adduction
+    std::array<std::vector<double>, 4> table;
+    for (auto& t : table) t.assign(kSamples, 0.0);
+    int last = -1;
+    for (int k = 0; k < kSamples; ++k) {
+      const double phase = static_cast<double>(k) / kSamples;
+      if (phase <= a || phase > toe_off) continue;
+      nominal.coordinates((phase + offset) * T, q.data(), false);
+      const Eigen::VectorXd base = q;
+      auto residual = [&](const Eigen::Vector4d& d) {
+        for (int j = 0; j < 4; ++j) q[joints[j]] = base[joints[j]] + d[j];
+        const auto c = contacts(q.data());
+        return Eigen::Vector3d(c[side][trail] - c[other][lead] - target);
+      };
+      for (int iteration = 0; iteration < 3; ++iteration) {
+        const Eigen::Vector3d r = residual(delta);
+        if (r.norm() < 1e-5) break;
+        constexpr double kStep = 1e-4, kDamping = 1e-4;
+        Eigen::Matrix<double, 3, 4> J;
+        for (int j = 0; j < 4; ++j) {
+          Eigen::Vector4d d = delta;
+          d[j] += kStep;
+          J.col(j) = (residual(d) - r) / kStep;
+        }
+        const Eigen::Matrix3d JJt = J * J.transpose() + kDamping * Eigen::Matrix3d::Identity();
+        delta += -J.transpose() * JJt.ldlt().solve(r);
+        delta = delta.cwiseMax(-0.35).cwiseMin(0.35);
+      }
+      for (int j = 0; j < 4; ++j) table[j][k] = delta[j];
+      last = k;
+    }
+    if (last < 0) continue;
+    for (int k = last + 1; k < kSamples; ++k) {  // fade out after toe off
+      const double phase = static_cast<double>(k) / kSamples;
+      if (phase > toe_off + fade) break;
+      const double w = 1.0 - smoothstep((phase - toe_off) / fade);
+      for (int j = 0; j < 4; ++j) table[j][k] = w * table[j][last];
+    }
+    knobs.hip_flexion_correction[side].values = table[0];
+    knobs.knee_correction[side].values = table[1];
+    knobs.ankle_correction[side].values = table[2];
+    knobs.hip_adduction_correction[side].values = table[3];
+  }
+}
+
 /// Places the pelvis over time from the planted feet and finds the gait events. Each stance foot is planted at one
 /// contact point at a time (the lower of heel and ball, which gives a heel-to-toe roll); while one foot stands the
 /// pelvis translation is exactly the one that keeps its contact point where it landed; in double support the
@@ -486,6 +602,7 @@ class Walker {
     double heel_strike = 0.0;
     double toe_off = std::numeric_limits<double>::infinity();
     std::vector<Contact> contacts;
+    bool forced = false;  ///< the swing foot did not reach the floor by its latest heel-strike time
   };
 
   Walker(const kinematics::Model<double>& model, const FootGeometry& feet, const double* group_scales,
@@ -684,6 +801,7 @@ class Walker {
     } else {  // heel strike (2: reached the floor, 3: forced)
       Stance stance;
       stance.heel_strike = t;
+      stance.forced = kind == 3;
       const double nominal = nominalHeelStrike(static_cast<Side>(side), last_toe_off_[side] + 0.2 * T);
       stance.toe_off = nominal + pattern_.stanceFraction() * T;
       Contact contact;
@@ -796,7 +914,8 @@ inline StepSummary summarizeSteps(const std::vector<Footfall>& footfalls, double
   return s;
 }
 
-/// Minimum height of the swing foot's contact points over the middle of each swing (m), per side, t >= t_from.
+/// Minimum height of the swing foot's contact points over the middle of each swing (20-65 % of it, where the
+/// minimum toe clearance of walking lies; later the foot comes down to land), m, per side, t >= t_from.
 inline std::array<double, 2> swingClearance(const Walker& walker, double t_from) {
   std::array<double, 2> clearance = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
   for (int side = 0; side < 2; ++side) {
@@ -805,7 +924,7 @@ inline std::array<double, 2> swingClearance(const Walker& walker, double t_from)
       const double a = list[i].toe_off, b = list[i + 1].heel_strike;
       if (!std::isfinite(a) || a < t_from) continue;
       for (int k = 1; k < 24; ++k) {
-        const double t = a + (b - a) * (0.15 + 0.7 * k / 24.0);
+        const double t = a + (b - a) * (0.2 + 0.45 * k / 24.0);
         const auto c = walker.contactPoints(t);
         const Eigen::Vector3d p = walker.placement(t, c);
         clearance[side] = std::min({clearance[side], c[side][0].z() + p.z(), c[side][1].z() + p.z()});
@@ -892,10 +1011,14 @@ inline GaitParameters resolveGaitParameters(const GaitConfig& config, double sta
 
 /// Generates a walk of `duration` s sampled at `fps` along `path` for the model scaled by `group_scales`
 /// (3 x model.numScaleGroups(), nullptr for unscaled) of a subject of `stature` m. The pattern's amplitude, a hip
-/// abduction offset and a hip flexion asymmetry are solved so that the steady-state stride length, step width and
-/// the two step lengths (equal, or as asymmetric_steps asks) match the parameters; swing clearance below config.min_toe_clearance is
-/// raised by swing-phase hip abduction (circumduction). The walk is in steady state from t = 0 (the pelvis at
-/// path.start then), heading along the path. Throws mmc::Error for impossible parameters.
+/// abduction offset and a hip flexion asymmetry are solved (Newton) so that the steady-state stride length, step
+/// width and the two step lengths (equal, or as asymmetric_steps asks) match the parameters; a swing foot that
+/// would come down late (small steps) lands in time by less heel rise of the stance foot; swing clearance below
+/// config.min_toe_clearance is raised by swing-phase hip abduction (circumduction). Two corrections keep planted
+/// feet planted: a constant heading of the stance foot (hip rotation) and the closure of the loop between the feet
+/// in double support (trailing leg); the pelvis translation follows from the planted contact points. The walk is in
+/// steady state from t = 0 (the pelvis at path.start then), heading along the path. Throws mmc::Error for
+/// impossible parameters.
 inline Walk generateWalk(const kinematics::Model<double>& model, const double* group_scales, double stature,
                          const GaitConfig& config, const WalkPath& path, double duration, double fps,
                          const GaitCycle& cycle = measuredGaitCycle()) {
@@ -917,18 +1040,32 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     detail::StepSummary steps;
     std::array<double, 2> clearance;
   };
+  // The corrections of the pattern that keep planted feet planted: the stance heading (hip rotation), then the
+  // double-support loop closure (trailing leg), which starts just after the contralateral heel strike of the walk
+  // without it (it cannot move that strike: it acts only after it, and fades out long before that foot lands again).
   auto withYawCorrection = [&](detail::PatternKnobs k) {
     k.hip_rotation_correction = detail::stanceYawCorrection(model, feet, group_scales, cycle, parameters, config, k);
+    const detail::GaitPattern pattern(model, cycle, parameters, config, k);
+    detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
+    walker.simulate(2.3 * T);
+    std::array<double, 2> strike = {-1.0, -1.0};
+    for (const Footfall& f : detail::footfallsOf(walker)) {
+      if (f.heel_strike_time < 1.0 * T) continue;
+      const int trailing = 1 - static_cast<int>(f.side);
+      strike[trailing] = detail::fractional(f.heel_strike_time / T - (trailing == 1 ? 0.5 : 0.0)) + 1.0 / 256.0;
+    }
+    detail::doubleSupportCorrection(model, feet, group_scales, cycle, parameters, config, strike, k);
     return k;
   };
-  // `recompute_correction` false keeps the knobs' yaw correction (finite differences: it changes little).
+  // `recompute_correction` false keeps the knobs' corrections (finite differences: they change little).
   auto measure = [&](const detail::PatternKnobs& knobs_in, bool clearance, bool recompute_correction = true) {
     const detail::PatternKnobs k = recompute_correction ? withYawCorrection(knobs_in) : knobs_in;
     const detail::GaitPattern pattern(model, cycle, parameters, config, k);
     detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
     walker.simulate(3.3 * T);
     Measured m;
-    m.steps = detail::summarizeSteps(detail::footfallsOf(walker), 1.0 * T);
+    const std::vector<Footfall> footfalls = detail::footfallsOf(walker);
+    m.steps = detail::summarizeSteps(footfalls, 1.0 * T);
     m.clearance = clearance ? detail::swingClearance(walker, 1.0 * T) : std::array<double, 2>{0.0, 0.0};
     return m;
   };
@@ -939,6 +1076,12 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   // The step lengths are always solved for: a subject's small left/right differences in segment lengths would
   // otherwise make a healthy walk's steps differ by a few per cent. Newton steps with a forward-difference Jacobian.
   auto solve = [&]() {
+    auto apply = [](detail::PatternKnobs k, const Eigen::Vector3d& dx) {
+      k.amplitude = std::clamp(k.amplitude + dx[0], 0.25, 2.0);
+      k.abduction = std::clamp(k.abduction + dx[1], -0.3, 0.3);
+      k.flexion_asymmetry = std::clamp(k.flexion_asymmetry + dx[2], -0.5, 0.5);
+      return k;
+    };
     for (int iteration = 0; iteration < 12; ++iteration) {
       const detail::PatternKnobs base = withYawCorrection(knobs);
       const Measured m = measure(base, false, false);
@@ -948,17 +1091,87 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
       Eigen::Matrix3d J;
       const double steps[3] = {0.01, 0.005, 0.005};
       for (int j = 0; j < 3; ++j) {
-        detail::PatternKnobs k = base;
-        (j == 0 ? k.amplitude : j == 1 ? k.abduction : k.flexion_asymmetry) += steps[j];
-        J.col(j) = (residual(measure(k, false, false)) - r) / steps[j];
+        Eigen::Vector3d dx = Eigen::Vector3d::Zero();
+        dx[j] = steps[j];
+        J.col(j) = (residual(measure(apply(base, dx), false, false)) - r) / steps[j];
       }
-      const Eigen::Vector3d dx = J.colPivHouseholderQr().solve(-r);
-      knobs.amplitude = std::clamp(knobs.amplitude + dx[0], 0.25, 2.0);
-      knobs.abduction = std::clamp(knobs.abduction + dx[1], -0.3, 0.3);
-      knobs.flexion_asymmetry = std::clamp(knobs.flexion_asymmetry + dx[2], -0.5, 0.5);
+      // Newton step, halved while it makes the residual worse (the step lengths jump where a heel strike changes
+      // from landing to hovering).
+      Eigen::Vector3d dx = J.colPivHouseholderQr().solve(-r);
+      for (int halving = 0; halving < 5; ++halving, dx *= 0.5) {
+        if (residual(measure(apply(base, dx), false, false)).norm() < r.norm()) break;
+      }
+      knobs = apply(knobs, dx);
     }
   };
   solve();
+  // Vertical closure at heel strike, from forward kinematics alone: hover[side] is the lowest height of that side's
+  // swing foot above the stance foot's lower contact point from 0.1 cycles before to kLatestStrike after its nominal
+  // heel strike (> 0: it would not land in time). A leg-length difference makes one side hover and the other land
+  // early: a constant pelvic obliquity (list towards the short leg, as people compensate) evens them out (secant);
+  // what is left over on both sides (small steps) is taken by more knee flexion of the stance leg in late single
+  // support (`landing`, bisection) until both land with a millimetre to spare.
+  constexpr double kLatestStrike = 0.085;
+  auto hover = [&](const detail::PatternKnobs& k) {
+    const detail::GaitPattern pattern(model, cycle, parameters, config, k);
+    kinematics::Data<double> data(model);
+    Eigen::VectorXd q(model.numCoordinates());
+    std::array<double, 2> h = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+    for (int side = 0; side < 2; ++side) {
+      for (int i = 0; i <= 24; ++i) {
+        const double phase = -0.10 + (0.10 + kLatestStrike) * i / 24.0;
+        pattern.coordinates((phase + (side == 1 ? 0.5 : 0.0)) * T, q.data(), false);
+        kinematics::forwardKinematics(model, data, q.data(), group_scales);
+        double z[2][2];
+        for (int foot = 0; foot < 2; ++foot) {
+          const auto& pose = data.world_from_body[feet.calcn[foot]];
+          for (int point = 0; point < 2; ++point)
+            z[foot][point] = (pose.R * feet.offset[foot][point].cwiseProduct(data.body_scale[feet.calcn[foot]]) + pose.t).z();
+        }
+        h[side] = std::min(h[side], std::min(z[side][0], z[side][1]) - std::min(z[1 - side][0], z[1 - side][1]));
+      }
+    }
+    return h;
+  };
+  {
+    // Obliquity: h_right - h_left is nearly linear in it.
+    double x0 = knobs.obliquity, x1 = x0 + 0.01;
+    auto difference = [&](double x) {
+      detail::PatternKnobs k = knobs;
+      k.obliquity = x;
+      const auto h = hover(k);
+      return h[0] - h[1];
+    };
+    double f0 = difference(x0), f1 = difference(x1);
+    for (int iteration = 0; iteration < 6 && std::abs(f1) > 2e-4 && f1 != f0; ++iteration) {
+      const double x2 = std::clamp(x1 - f1 * (x1 - x0) / (f1 - f0), -0.09, 0.09);  // within +-5 deg
+      x0 = x1;
+      f0 = f1;
+      x1 = x2;
+      f1 = difference(x1);
+    }
+    knobs.obliquity = x1;
+    const auto h = hover(knobs);
+    if (std::max(h[0], h[1]) > -1e-3) {
+      auto landsWith = [&](double l) {
+        detail::PatternKnobs k = knobs;
+        k.landing = {l, l};
+        const auto hh = hover(k);
+        return std::max(hh[0], hh[1]) <= -1e-3;
+      };
+      double lo = 0.0, hi = 0.05;
+      while (!landsWith(hi) && hi < 0.5) {
+        lo = hi;
+        hi = std::min(0.5, hi + 0.05);
+      }
+      for (int iteration = 0; iteration < 6; ++iteration) {
+        const double mid = 0.5 * (lo + hi);
+        (landsWith(mid) ? hi : lo) = mid;
+      }
+      knobs.landing = {hi, hi};
+    }
+    solve();
+  }
   // Clearance: add circumduction on a side whose swing foot comes closer to the floor than asked, then re-solve.
   for (int round = 0; round < 4; ++round) {
     const Measured m = measure(knobs, true);
@@ -966,10 +1179,11 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     for (int side = 0; side < 2; ++side) {
       if (m.clearance[side] >= config.min_toe_clearance - 1e-4) continue;
       // Clearance grows monotonically with circumduction: bracket in steps of 0.1 rad, then bisect.
+      const detail::PatternKnobs base = withYawCorrection(knobs);
       auto clearanceWith = [&](double c) {
-        detail::PatternKnobs k = knobs;
+        detail::PatternKnobs k = base;
         k.circumduction[side] = c;
-        return measure(k, true).clearance[side] - config.min_toe_clearance;
+        return measure(k, true, false).clearance[side] - config.min_toe_clearance;
       };
       double lo = knobs.circumduction[side], hi = lo;
       while (hi < 0.6) {
@@ -977,7 +1191,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
         if (clearanceWith(hi) >= 0.0) break;
         lo = hi;
       }
-      for (int iteration = 0; iteration < 7; ++iteration) {
+      for (int iteration = 0; iteration < 5; ++iteration) {
         const double mid = 0.5 * (lo + hi);
         (clearanceWith(mid) >= 0.0 ? hi : lo) = mid;
       }
@@ -1063,6 +1277,12 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   walk.flexion_asymmetry = knobs.flexion_asymmetry;
   walk.circumduction[0] = knobs.circumduction[0];
   walk.circumduction[1] = knobs.circumduction[1];
+  walk.landing[0] = knobs.landing[0];
+  walk.landing[1] = knobs.landing[1];
+  walk.obliquity = knobs.obliquity;
+  for (int side = 0; side < 2; ++side)
+    for (const auto& stance : walker.stances(static_cast<Side>(side)))
+      if (stance.forced && stance.heel_strike >= warm_up && stance.heel_strike <= warm_up + duration) ++walk.forced_heel_strikes;
   return walk;
 }
 

@@ -16,6 +16,25 @@ namespace mmc::synth {
 
 inline constexpr double kTwoPi = 6.283185307179586476925;
 
+/// cos(2 pi k phi) and sin(2 pi k phi) for k = 1..n (n <= 16), by the angle-addition recurrence from one cosine and
+/// one sine: one basis serves every curve evaluated at the same phase.
+struct FourierBasis {
+  int n = 0;
+  double c[16] = {}, s[16] = {};
+  FourierBasis(double phase, int harmonics) : n(harmonics) {
+    const double angle = kTwoPi * (phase - std::floor(phase));
+    const double c1 = std::cos(angle), s1 = std::sin(angle);
+    double ck = c1, sk = s1;
+    for (int k = 0; k < n; ++k) {
+      c[k] = ck;
+      s[k] = sk;
+      const double next_c = ck * c1 - sk * s1;
+      sk = sk * c1 + ck * s1;
+      ck = next_c;
+    }
+  }
+};
+
 /// A periodic function of the gait phase phi (cycles; one gait cycle = 1):
 ///   f(phi) = mean + sum_k a[k-1] cos(2 pi k phi) + b[k-1] sin(2 pi k phi),  k = 1..a.size().
 /// Units are those of the coordinate (radians).
@@ -30,6 +49,12 @@ struct FourierCurve {
       const double angle = kTwoPi * k * phase;
       value += a[k - 1] * std::cos(angle) + b[k - 1] * std::sin(angle);
     }
+    return value;
+  }
+  /// f at the phase of `basis` (which must have at least harmonics() terms).
+  double evaluate(const FourierBasis& basis) const {
+    double value = mean;
+    for (int k = 0; k < harmonics(); ++k) value += a[k] * basis.c[k] + b[k] * basis.s[k];
     return value;
   }
   /// d f / d phi (per cycle).

@@ -369,6 +369,7 @@ inline SessionFiles writeSession(const std::filesystem::path& folder, const Synt
             tomlNumber(w.achieved.step_width) + "\nstep_length_right = " + tomlNumber(w.step_length_right) +
             "\nstep_length_left = " + tomlNumber(w.step_length_left) + "\nmin_toe_clearance = [" +
             tomlNumber(w.min_toe_clearance[0]) + ", " + tomlNumber(w.min_toe_clearance[1]) + "]\n";
+  result += "forced_heel_strikes = " + std::to_string(w.forced_heel_strikes) + "\n";
   result += "footfalls = " + std::to_string(w.footfalls.size()) + "\nsecond_person = " +
             std::string(session.has_second_person ? "true" : "false") + "\n";
   if (session.has_second_person)

@@ -40,8 +40,11 @@ struct SubjectConfig {
   /// its measurement error; the default keeps the pelvis height, a difference of two large heights, plausible).
   double proportion_variation = 0.7;
   double max_scale_deviation = 0.2;   ///< each scale factor within this fraction of the stature's overall scale
-  double asymmetry_sd = 0.008;        ///< left/right difference per bilateral group: left x (1 + a), right x (1 - a)
-  double asymmetry_max = 0.025;
+  /// Left/right difference per bilateral group: left x (1 + a), right x (1 - a), a ~ N(0, sd) within +-max. With
+  /// the defaults a leg differs from the other by about 0.8 % (7 mm) on average, as leg-length differences in the
+  /// general population (a few mm, rarely above 1-2 cm).
+  double asymmetry_sd = 0.004;
+  double asymmetry_max = 0.012;
   double marker_offset_max = 0.02;    ///< m, largest displacement of a true marker from the model's placement
   /// Markers closer than this to their body's long (Y) axis are treated as internal (joint centres): displaced in a
   /// random 3D direction. Others sit on the skin: displaced tangentially (perpendicular to the radial direction).

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up a Debian 12 machine, builds the mmc tool and runs the main job on the built-in data: the full-body model's
-# forward kinematics, then a synthetic gait-lab session (10 cameras, MOVI-87 keypoints, a second person, noise) that
-# is triangulated and scored against its truth. Everything is written under build/demo/.
+# forward kinematics, then a synthetic gait-lab session (10 cameras, MOVI-87 keypoints, a second person, noise) whose
+# 3D trajectories are reconstructed with the B-spline fit and scored against its truth. Everything is written under
+# build/demo/.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bash "$root/scripts/setup.sh"
@@ -17,9 +18,9 @@ echo
 echo "== mmc synth: a 10 s synthetic session with ground truth"
 "$mmc" synth --out "$out/session"
 echo
-echo "== mmc triangulate: its noisy 2D keypoints to 3D (robust pairwise triangulation)"
-"$mmc" triangulate --calibration "$out/session/calibration.toml" --keypoints "$out/session/movi87/keypoints.npz" \
-  --out "$out/triangulated.trc"
+echo "== mmc reconstruct: its noisy 2D keypoints to 3D trajectories (cubic B-spline fit over the whole trial)"
+"$mmc" reconstruct --calibration "$out/session/calibration.toml" --keypoints "$out/session/movi87/keypoints.npz" \
+  --method spline --out "$out/reconstructed.trc"
 echo
-echo "== mmc eval: the triangulation against the truth"
-"$mmc" eval --truth "$out/session" --markers "$out/triangulated.trc" --json "$out/eval.json"
+echo "== mmc eval: the reconstruction against the truth"
+"$mmc" eval --truth "$out/session" --markers "$out/reconstructed.trc" --json "$out/eval.json"

@@ -10,6 +10,8 @@ set(MMC_CORE_TEST_SOURCES
   io/test_urdf.cpp
   kinematics/test_full_body_model.cpp
   triangulation/test_triangulation.cpp
+  costs/test_costs.cpp
+  trajectory/test_reconstruct.cpp
   metrics/test_metrics.cpp
   metrics/test_evaluation.cpp
   io/test_openpose_json.cpp
@@ -20,7 +22,7 @@ set(MMC_CORE_TEST_SOURCES
   trajectory/test_implicit_mlp.cpp
 )
 if(MMC_BUILD_TOOLS)
-  list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp)
+  list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp tools/test_reconstruct_tool.cpp)
   set(MMC_TOOL_TEST_LIBS mmc_tool_commands)  # defined in tools/, added after tests/
 endif()
 mmc_add_test(mmc_tests SOURCES ${MMC_CORE_TEST_SOURCES} LIBS mmc::toml mmc::json mmc::urdf mmc::ceres ${MMC_TOOL_TEST_LIBS})

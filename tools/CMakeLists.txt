@@ -7,6 +7,7 @@ add_library(mmc_tool_commands STATIC
   demo.cpp
   model_info.cpp
   triangulate.cpp
+  reconstruct.cpp
   synth.cpp
   eval.cpp
 )

@@ -47,6 +47,9 @@ int runDemo(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// `mmc triangulate --calibration FILE --keypoints DIR_OR_FILE [--keypoint-set NAME] [--method dlt|robust]
 /// --out FILE.trc`: 3D marker trajectories from 2D keypoints.
 int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err);
+/// `mmc reconstruct --calibration FILE --keypoints DIR_OR_FILE [--keypoint-set NAME] [--method spline|explicit|robust]
+/// --out FILE.trc`: 3D trajectories fitted over the whole trial.
+int runReconstruct(int argc, char** argv, std::ostream& out, std::ostream& err);
 
 /// `relative` (e.g. "keypoints/body25b.toml") under $MMC_MODELS_DIR, ./models, the install location or the source
 /// tree's models/, the first that exists; otherwise an mmc::Error listing where it looked.
@@ -72,6 +75,7 @@ inline const std::vector<Command>& commands() {
       {"demo", "forward kinematics of the full-body model at two poses, with timings", runDemo},
       {"model", "inspect a model: 'mmc model info MODEL' lists bodies, coordinates, markers", runModel},
       {"triangulate", "2D keypoints (OpenPose JSON or .npz) + calibration -> 3D trajectories (.trc)", runTriangulate},
+      {"reconstruct", "2D keypoints + calibration -> 3D trajectories fitted over time (B-spline; .trc)", runReconstruct},
       {"synth", "a synthetic gait-lab session with ground truth: 'mmc synth --out DIR [--config FILE] [--seed N]'",
        runSynth},
       {"eval", "score a reconstruction (GC, marker error, limits, noise, truth, walkway): 'mmc eval --truth DIR ...'",

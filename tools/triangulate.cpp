@@ -1,73 +1,18 @@
 // `mmc triangulate`: 2D keypoints of a session (OpenPose JSON folders or the native .npz) and a calibration TOML
 // -> 3D marker trajectories as an OpenSim .trc (+ a per-point confidence CSV).
 #include "commands.hpp"
+#include "session_input.hpp"
 
 #include <mmc/io/calibration_toml.hpp>
 #include <mmc/io/model_files.hpp>
-#include <mmc/io/npy.hpp>
-#include <mmc/io/openpose_json.hpp>
+#include <mmc/io/session_detections.hpp>
 #include <mmc/io/trc.hpp>
 #include <mmc/triangulation/robust.hpp>
-#include <mmc/triangulation/subject_selection.hpp>
 
 #include <CLI/CLI.hpp>
 
-#include <algorithm>
-#include <cctype>
-#include <filesystem>
-#include <map>
 
 namespace mmc::tools {
-namespace {
-
-namespace fs = std::filesystem;
-
-/// A keypoint set by name (BODY_25B, MOVI_87, HALPE_26, COCO_17, case-insensitive, with or without '_') from
-/// models/keypoints, or a path to a keypoint-set TOML.
-KeypointSet loadKeypointSet(const std::string& name_or_path) {
-  if (fs::path(name_or_path).extension() == ".toml") return io::readKeypointSet(name_or_path);
-  std::string key;
-  for (char c : name_or_path)
-    if (c != '_' && c != '-') key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return io::readKeypointSet(findModelFile("keypoints/" + key + ".toml"));
-}
-
-/// The number in a camera name ("cam1", "cam_01", "Camera 1" -> 1), or -1.
-long long cameraNumber(const std::string& name) {
-  std::string digits;
-  for (char c : name)
-    if (std::isdigit(static_cast<unsigned char>(c))) digits += c;
-  return digits.empty() || digits.size() > 12 ? -1 : std::stoll(digits);
-}
-
-/// The rig camera each detection camera is: by equal name, else by equal number in the name (Pose2Sim's folders
-/// "cam1_json" against calibration names "cam_01"). Anything else is an error naming the unmatched camera.
-std::vector<std::string> matchCameras(const std::vector<std::string>& detection_cameras, const CameraRig& rig,
-                                      const std::string& calibration, std::vector<std::string>& notes) {
-  std::vector<std::string> rig_names;
-  for (const Camera& c : rig.cameras()) rig_names.push_back(c.name());
-  std::vector<std::string> matched;
-  for (const std::string& name : detection_cameras) {
-    if (std::find(rig_names.begin(), rig_names.end(), name) != rig_names.end()) {
-      matched.push_back(name);
-      continue;
-    }
-    std::string found;
-    const long long number = cameraNumber(name);
-    for (const std::string& candidate : rig_names)
-      if (number >= 0 && cameraNumber(candidate) == number) {
-        check(found.empty(), calibration, "camera '", name, "' matches both '", found, "' and '", candidate,
-              "' by number");
-        found = candidate;
-      }
-    check(!found.empty(), calibration, "no camera for the keypoints of '", name, "' (by name or by number)");
-    notes.push_back(name + " -> " + found);
-    matched.push_back(found);
-  }
-  return matched;
-}
-
-}  // namespace
 
 int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err) {
   CLI::App app{"Triangulate 2D keypoints into 3D marker trajectories (.trc)", "mmc triangulate"};
@@ -113,35 +58,10 @@ int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err) 
   }
   return reportErrors("mmc triangulate", err, [&] {
     const CameraRig rig = io::readCalibrationToml(calibration);
-    Detections detections;
-    std::vector<std::string> notes;
-    if (keypoints.size() == 1 && fs::path(keypoints.front()).extension() == ".npz") {
-      detections = io::readDetectionsNpz(keypoints.front());
-    } else {
-      const KeypointSet set = loadKeypointSet(keypoint_set_name);
-      std::vector<fs::path> folders(keypoints.begin(), keypoints.end());
-      PeopleDetections people = io::readOpenPoseSession(folders, set, fps);
-      out << "Read " << people.frames() << " frames of " << people.numCameras() << " cameras, " << set.name << " ("
-          << set.size() << " keypoints)\n";
-      people.camera_names = matchCameras(people.camera_names, rig, calibration, notes);
-      int crowded = 0;
-      for (const auto& frame : people.people)
-        for (const auto& view : frame) crowded += view.size() > 1;
-      if (single_person || crowded == 0) {
-        detections = Detections(people.frames(), people.camera_names, people.keypoint_names, people.fps);
-        for (int f = 0; f < people.frames(); ++f)
-          for (int c = 0; c < people.numCameras(); ++c)
-            if (!people.people[f][c].empty()) detections.view(f, c) = people.people[f][c].front();
-      } else {
-        out << "Several people in " << crowded << " views: selecting the subject across views\n";
-        detections = triangulation::selectSubject(rig, people).detections;
-      }
-    }
-    if (notes.size()) {
-      out << "Cameras matched by number:";
-      for (const auto& n : notes) out << " " << n;
-      out << "\n";
-    }
+    const KeypointSet set = loadKeypointSet(keypoint_set_name);
+    const io::SubjectDetections input = io::readSubjectDetections(keypoints, set, rig, calibration, fps, single_person);
+    const Detections& detections = input.detections;
+    reportDetections(input, out);
     triangulation::TriangulationOptions options;
     options.method = method == "dlt" ? triangulation::TriangulationMethod::kDlt
                                      : triangulation::TriangulationMethod::kRobust;
@@ -163,7 +83,8 @@ int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err) 
     for (const auto& s : statuses) {
       triangulated += s == triangulation::TriangulationStatus::kOk;
       gated += s == triangulation::TriangulationStatus::kReprojectionError ||
-               s == triangulation::TriangulationStatus::kBehindCamera;
+               s == triangulation::TriangulationStatus::kBehindCamera ||
+               s == triangulation::TriangulationStatus::kPoorlyDetermined;
     }
     io::TrcWriteOptions trc;
     trc.units = units == "m" ? io::TrcUnits::kMetres : io::TrcUnits::kMillimetres;
@@ -172,7 +93,7 @@ int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err) 
     if (!confidence_csv.empty()) io::writeConfidenceCsv(confidence_csv, markers);
     out << "Triangulated " << triangulated << " of " << statuses.size() << " points (" << markers.frames
         << " frames x " << markers.numMarkers() << " keypoints, " << method << "; " << gated
-        << " rejected by the reprojection gate); missing points are empty in the "
+        << " rejected by the reprojection gate or as poorly determined); missing points are empty in the "
         << ".trc\nWrote " << output << (confidence_csv.empty() ? "" : " and " + confidence_csv) << "\n";
     return 0;
   });

@@ -18,6 +18,8 @@
 
 #include <ceres/ceres.h>
 
+#include "../rig_util.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -41,45 +43,12 @@ using mmc::CameraIntrinsics;
 using mmc::CameraModelKind;
 using mmc::CameraRig;
 using namespace mmc::triangulation;
+using mmc::test::distortionFor;
+using mmc::test::lookAt;
+using mmc::test::ringRig;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const std::string kData = std::string(MMC_SOURCE_DIR) + "/../shared/data/";
-
-std::vector<double> distortionFor(CameraModelKind kind, int index) {
-  const double jitter = 1.0 + 0.1 * index;
-  switch (kind) {
-    case CameraModelKind::BrownConrady: return {-0.28 * jitter, 0.09, 0.0012, -0.0007, -0.015};
-    case CameraModelKind::BrownConradyK1: return {-0.22 * jitter};
-    case CameraModelKind::Fisheye: return {0.05 * jitter, -0.012, 0.003, -0.0006};
-  }
-  return {};
-}
-
-/// A camera at `center_in_world` looking at `target` (Z-up world; image y points down, towards -Z).
-Camera lookAt(const std::string& name, CameraModelKind kind, int index, const Eigen::Vector3d& center_in_world,
-              const Eigen::Vector3d& target, double focal) {
-  const Eigen::Vector3d z = (target - center_in_world).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Matrix3d camera_from_world_rotation;
-  camera_from_world_rotation << x.transpose(), y.transpose(), z.transpose();
-  const Eigen::Vector3d translation = -camera_from_world_rotation * center_in_world;
-  const CameraIntrinsics intrinsics{focal, focal * 1.002, 960.0 + 7.0 * index, 540.0 - 5.0 * index};
-  return Camera(name, 1920, 1080, kind, intrinsics, distortionFor(kind, index), camera_from_world_rotation,
-                translation);
-}
-
-/// `num_cameras` cameras on a ring of radius 4 m around (0, 0, 1), at heights 1.2-2.6 m.
-CameraRig ringRig(int num_cameras, CameraModelKind kind = CameraModelKind::BrownConrady) {
-  CameraRig rig;
-  const double kPi = 3.14159265358979323846;
-  for (int i = 0; i < num_cameras; ++i) {
-    const double angle = 2.0 * kPi * i / num_cameras + 0.1;
-    const Eigen::Vector3d center(4.0 * std::cos(angle), 4.0 * std::sin(angle), 1.2 + 1.4 * ((i * 7) % 5) / 4.0);
-    rig.add(lookAt("cam" + std::to_string(i), kind, i, center, Eigen::Vector3d(0.0, 0.0, 1.0), 1100.0 + 20.0 * i));
-  }
-  return rig;
-}
 
 /// Random points in a 1.6 x 1.6 x 1.8 m box around the ring's centre.
 std::vector<Eigen::Vector3d> randomPoints(int count, unsigned seed) {
@@ -488,10 +457,13 @@ const TriangulationMethod kBothMethods[] = {TriangulationMethod::kDlt, Triangula
 
 const char* methodName(TriangulationMethod method) { return method == TriangulationMethod::kDlt ? "dlt" : "robust"; }
 
+/// The reprojection gate alone: the geometric check (max_position_sd) is off, so that points on two views of any
+/// angle are kept (its own tests are TriangulationGeometricCheck.*).
 TriangulationOptions gateOptions(TriangulationMethod method, double max_reprojection_error_px) {
   TriangulationOptions options;
   options.method = method;
   options.max_reprojection_error_px = max_reprojection_error_px;
+  options.max_position_sd = 0.0;
   return options;
 }
 
@@ -590,6 +562,34 @@ TEST(TriangulationGate, TwoViewsCannotSeeAnOutlierAlongTheEpipolarLine) {
   const TriangulatedPoint point = triangulateOne(rig, raw, gateOptions(TriangulationMethod::kDlt, 15.0));
   ASSERT_TRUE(point.ok());
   EXPECT_LT((point.point_in_world - elsewhere).norm(), 1e-9);
+}
+
+TEST(TriangulationGeometricCheck, TwoViewsAtASmallAngleArePoorlyDetermined) {
+  // Two exact views of a point 4 m away: the cameras 5 degrees apart (as seen from the point) fix it along their rays
+  // to sigma_px / sqrt(lambda_min) ~ 2 px x 4 m / 1100 px / sin(5 deg) ~ 80 mm; 60 degrees apart to ~10 mm.
+  const Eigen::Vector3d point(0.0, 0.0, 1.0);
+  for (const auto& [degrees, expect_ok] : std::vector<std::pair<double, bool>>{{5.0, false}, {60.0, true}}) {
+    CameraRig rig;
+    for (int i = 0; i < 2; ++i) {
+      const double a = (i == 0 ? -0.5 : 0.5) * degrees * 3.14159265358979323846 / 180.0;
+      rig.add(lookAt("cam" + std::to_string(i), CameraModelKind::BrownConrady, i,
+                     point + 4.0 * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0), point, 1100.0));
+    }
+    for (TriangulationMethod method : kBothMethods) {
+      TriangulationOptions options = gateOptions(method, 15.0);
+      options.max_position_sd = 0.025;
+      const TriangulatedPoint p = triangulateOne(rig, observe(rig, point, 0.9), options);
+      EXPECT_EQ(p.ok(), expect_ok) << degrees << " deg, " << methodName(method) << ": " << statusName(p.status);
+      if (!expect_ok) {
+        EXPECT_EQ(p.status, TriangulationStatus::kPoorlyDetermined);
+        EXPECT_FALSE(p.point_in_world.allFinite());
+      }
+      options.max_position_sd = 0.0;  // off: the same views give the exact point
+      const TriangulatedPoint off = triangulateOne(rig, observe(rig, point, 0.9), options);
+      ASSERT_TRUE(off.ok());
+      EXPECT_LT((off.point_in_world - point).norm(), 1e-6);
+    }
+  }
 }
 
 TEST(TriangulationGate, ThreeViewsDropTheOutlierAndRecoverTheTruth) {
@@ -1563,7 +1563,8 @@ TEST(TriangulationRealData, Pose2SimBalancingTrialReprojectionGate) {
             worst_gated = b;
           }
         }
-        rejected += b.status == TriangulationStatus::kReprojectionError;
+        rejected += b.status == TriangulationStatus::kReprojectionError ||
+                    b.status == TriangulationStatus::kPoorlyDetermined;
         behind += b.status == TriangulationStatus::kBehindCamera;
         if (!b.ok()) continue;
         corrected += b.dropped_views > 0;

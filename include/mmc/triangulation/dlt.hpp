@@ -43,6 +43,9 @@ enum class TriangulationStatus {
   /// rejected by the reprojection gate: every subset it tried puts the point behind (or in the plane of) the
   /// camera of a view it was triangulated from
   kBehindCamera,
+  /// rejected by the geometric check (TriangulationOptions::max_position_sd): the views it rests on meet at too small
+  /// an angle, so that its position along their rays is poorly determined
+  kPoorlyDetermined,
 };
 
 /// "ok", "too few views", "degenerate", "reprojection error above the threshold", "behind a camera".
@@ -53,6 +56,7 @@ inline const char* statusName(TriangulationStatus status) {
     case TriangulationStatus::kDegenerate: return "degenerate";
     case TriangulationStatus::kReprojectionError: return "reprojection error above the threshold";
     case TriangulationStatus::kBehindCamera: return "behind a camera";
+    case TriangulationStatus::kPoorlyDetermined: return "poorly determined (views at a small angle)";
   }
   return "unknown";
 }

@@ -48,6 +48,10 @@
 // onto the others (tests: three views, a good one with the largest residual). Not by the final weights either: for
 // a point that fails they are suspect (three views, one wrong: the robust median can land on a wrong pair and give a
 // good view a weight near 0, so that no subset weighted by them would bring it back).
+// A point that passes the gate must also be well determined (TriangulationOptions::max_position_sd): the views it
+// rests on can agree to a pixel and still meet at so small an angle that its position along their rays is uncertain
+// by centimetres (two cameras on the same side of the room, 7 degrees apart: ~55 mm at 2 px). Such a point is
+// dropped with kPoorlyDetermined rather than reported with full confidence.
 // Cost: C projections for every point; for a point that fails, per dropped view C 4x4 solves, C to C^2
 // projections (each subset's error sum stops once it exceeds the best, and the views are taken worst first) and one
 // solve of the method.
@@ -460,6 +464,14 @@ struct TriangulationOptions {
   /// error of a correct point with 2-3 px of detector noise, and below the error a wrong confident view leaves (a
   /// limb's or another person's keypoint, tens to hundreds of px). It is in pixels: scale it with the resolution.
   double max_reprojection_error_px = 15.0;
+  /// The geometric check (with the gate): a point that passes the gate is dropped (kPoorlyDetermined) when the
+  /// largest standard deviation of its position, sigma_px / sqrt(lambda_min(sum_c a_c J_c^T J_c)) with J_c = d uv /
+  /// d X of the views it rests on (a_c their weights, as the gate's), exceeds max_position_sd (m). Two views whose rays
+  /// meet at 7 degrees, 5 m from 1500 px cameras, give ~55 mm along the rays at 2 px; three well-spread views ~5 mm.
+  /// 0 or +infinity turns the check off.
+  double max_position_sd = 0.025;
+  /// The detector's pixel noise assumed by the geometric check (px).
+  double pixel_sigma_px = 2.0;
 };
 
 /// The reprojection gate's least weight a_c (the camera weight, for the robust method) for a view to count as one
@@ -657,6 +669,10 @@ class FrameTriangulator {
       if (!reprojection.behind_camera && reprojection.mean_error_px <= options_.max_reprojection_error_px &&
           supporting >= min_views) {
         point.dropped_views = dropped;
+        if (!wellDetermined(point.point_in_world)) {
+          reason = TriangulationStatus::kPoorlyDetermined;
+          break;
+        }
         return point;
       }
       reason = reprojection.behind_camera ? TriangulationStatus::kBehindCamera
@@ -676,6 +692,23 @@ class FrameTriangulator {
     rejected.dropped_views = dropped;
     std::fill(view_weights_.begin(), view_weights_.end(), 0.0);
     return rejected;
+  }
+
+  /// The geometric check (TriangulationOptions::max_position_sd) of a point that passed the gate, with the gate's
+  /// weights error_weights_.
+  bool wellDetermined(const Eigen::Vector3d& point_in_world) const {
+    const double limit = options_.max_position_sd;
+    if (!(limit > 0.0) || !std::isfinite(limit)) return true;
+    Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+    for (int c = 0; c < numCameras(); ++c) {
+      if (!(error_weights_[c] > 0.0)) continue;
+      Eigen::Vector2d uv;
+      Eigen::Matrix<double, 2, 3> J;
+      if (!cameras_[c]->projectWithJacobian(point_in_world, uv, J)) return false;
+      information += error_weights_[c] * J.transpose() * J;
+    }
+    const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(information, Eigen::EigenvaluesOnly).eigenvalues()(0);
+    return smallest > 0.0 && options_.pixel_sigma_px / std::sqrt(smallest) <= limit;
   }
 
   /// The weight a view of point_observations_ would have in the final DLT if its camera weight were 1: the DLT's

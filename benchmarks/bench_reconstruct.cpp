@@ -1,0 +1,351 @@
+// Trajectory reconstruction in the synthetic gait lab: every method of trajectory::reconstruct() on the same noisy
+// MOVI-87 (and Halpe-26) detections, scored by metrics::evaluate against the session's truth and walkway; then
+// Google Benchmark timings of the spline fit.
+//
+// Each row is a scenario x method over seeds 1-3 (10 s walks, 10 cameras unless said, the default subject draw and
+// second person). Columns:
+// - points: reported / frames x keypoints; "seen": of the points that >= 2 cameras saw (confidence > 0.5) within
+//   0.5 s, the share reported (the goal: all of them);
+// - median, p95, max, mean: distance of the 3D keypoints to the true markers (mm; median and p95 are seed means,
+//   max the worst of all seeds, mean pooled);
+// - jitter: RMS acceleration of the reported keypoints (second differences at the frame rate, over runs of three
+//   finite frames) over the truth's on the same points (1.00 = as smooth as the truth);
+// - GC_5 of the keypoints reprojected into the detections (confidence >= 0.5), pooled;
+// - footfalls found / walkway, and step / stride / width errors (mean +- sigma_IQR, mm) against the walkway;
+// - seconds: wall time of the reconstruction per 10 s trial on this machine (one thread).
+//
+// Usage: mmc_bench_reconstruct [--table-only] [--quick] [--methods spline,robust,...] [Google Benchmark flags].
+// --quick: the default scenario only. Exits 1 if the spline fit is not better than robust triangulation on the
+// default scenario's median and p95 (a broken fit).
+#include <mmc/io/load_model.hpp>
+#include <mmc/io/model_files.hpp>
+#include <mmc/metrics/evaluation.hpp>
+#include <mmc/synth/session.hpp>
+#include <mmc/synth/world.hpp>
+#include <mmc/trajectory/reconstruct.hpp>
+
+#include <benchmark/benchmark.h>
+
+#include "common.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace mmc;
+
+const std::string kModels = std::string(MMC_SOURCE_DIR) + "/models/";
+const std::vector<std::uint64_t> kSeeds = {1, 2, 3};
+
+synth::KeypointSetModel keypointSetModel(const std::string& name, const std::string& file) {
+  synth::KeypointSetModel m;
+  m.name = name;
+  m.model_file = "rajagopal_neck/rajagopal_neck.urdf";
+  m.marker_set_file = "rajagopal_neck/markers_" + file + ".toml";
+  m.keypoints = io::readKeypointSet(kModels + "keypoints/" + file + ".toml");
+  m.model = io::loadModel(kModels + m.model_file, kModels + m.marker_set_file);
+  return m;
+}
+
+const synth::KeypointSetModel& movi87() {
+  static const synth::KeypointSetModel m = keypointSetModel("movi87", "movi87");
+  return m;
+}
+const synth::KeypointSetModel& halpe26() {
+  static const synth::KeypointSetModel m = keypointSetModel("halpe26", "halpe26");
+  return m;
+}
+
+struct Scenario {
+  std::string name;
+  synth::SessionConfig config;
+  bool halpe = false;
+};
+
+std::vector<Scenario> scenarios(bool quick) {
+  std::vector<Scenario> s;
+  auto add = [&](const std::string& name, auto&& change, bool halpe = false) {
+    Scenario scenario{name, {}, halpe};
+    change(scenario.config);
+    synth::SessionConfig& c = scenario.config;
+    c.duration = c.gait.speed * 10.0 <= synth::walkwayPath(c.room).length() ? 10.0 : 0.0;
+    s.push_back(scenario);
+  };
+  add("normal 1.0 m/s", [](synth::SessionConfig&) {});
+  if (quick) return s;
+  add("normal 0.6 m/s", [](synth::SessionConfig& c) { c.gait.speed = 0.6; });
+  add("normal 1.4 m/s", [](synth::SessionConfig& c) { c.gait.speed = 1.4; });
+  for (synth::Impairment i : {synth::Impairment::FootDrop, synth::Impairment::StiffKnee,
+                              synth::Impairment::HipCircumduction, synth::Impairment::AsymmetricSteps}) {
+    add(std::string(synth::toString(i)) + " 1.0", [&](synth::SessionConfig& c) { c.gait.impairment = i; });
+  }
+  add("8 cameras 1.0 m/s", [](synth::SessionConfig& c) { c.rig.cameras = 8; });
+  add("no second person", [](synth::SessionConfig& c) { c.second_person.enabled = false; });
+  add("Halpe-26 1.0 m/s", [](synth::SessionConfig&) {}, true);
+  return s;
+}
+
+struct Figures {
+  std::size_t points = 0, total = 0, seen = 0, seen_reported = 0;
+  metrics::ErrorSummary distance_mm;
+  double max_mm = 0.0;
+  double acceleration_ss = 0.0, truth_acceleration_ss = 0.0;
+  std::size_t gc_within = 0, gc_detections = 0;
+  std::size_t footfalls = 0, walkway = 0;
+  std::vector<double> step, stride, width;
+  double seconds = 0.0;
+};
+
+void append(std::vector<double>& to, const std::vector<double>& from) { to.insert(to.end(), from.begin(), from.end()); }
+
+Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::ReconstructionMethod method) {
+  synth::SessionConfig config = scenario.config;
+  config.seed = seed;
+  const synth::KeypointSetModel& set = scenario.halpe ? halpe26() : movi87();
+  const synth::SyntheticSession session = synth::generateSession(config, {set});
+  std::vector<synth::WalkwayRow> rows;
+  for (const synth::Footfall& f : session.walk.footfalls) rows.push_back({f});
+  const std::vector<metrics::Footfall> walkway = synth::walkwayFootfalls(rows);
+  const Detections& detections = session.sets.front().observations.subject;
+  const MarkerTrajectories& truth = session.sets.front().markers;
+
+  trajectory::ReconstructionOptions options;
+  options.method = method;
+  const trajectory::ReconstructionResult result = trajectory::reconstruct(session.rig, detections, set.keypoints, options);
+  const MarkerTrajectories& keypoints = result.markers;
+
+  Figures r;
+  r.seconds = result.seconds;
+  r.total = static_cast<std::size_t>(keypoints.frames) * keypoints.numMarkers();
+  const std::vector<char> seen = trajectory::detail::supportMask(detections, 0.5, static_cast<int>(0.5 * detections.fps), 2);
+  for (int f = 0; f < keypoints.frames; ++f) {
+    for (int k = 0; k < keypoints.numMarkers(); ++k) {
+      const bool finite = keypoints.point(f, k).allFinite();
+      r.points += finite;
+      const bool s = seen[static_cast<std::size_t>(f) * keypoints.numMarkers() + k];
+      r.seen += s;
+      r.seen_reported += s && finite;
+      if (finite) r.max_mm = std::max(r.max_mm, 1000.0 * (keypoints.point(f, k) - truth.point(f, k)).norm());
+      if (f >= 1 && f + 1 < keypoints.frames) {
+        const Eigen::Vector3d a = keypoints.point(f - 1, k) - 2.0 * keypoints.point(f, k) + keypoints.point(f + 1, k);
+        const Eigen::Vector3d b = truth.point(f - 1, k) - 2.0 * truth.point(f, k) + truth.point(f + 1, k);
+        if (a.allFinite() && b.allFinite()) {
+          r.acceleration_ss += a.squaredNorm();
+          r.truth_acceleration_ss += b.squaredNorm();
+        }
+      }
+    }
+  }
+  metrics::EvaluationInputs in;
+  in.keypoints = &keypoints;
+  in.rig = &session.rig;
+  in.detections = &detections;
+  in.true_markers = &truth;
+  in.walkway = &walkway;
+  const metrics::Evaluation ev = metrics::evaluate(in);
+  if (ev.keypoints_vs_truth) r.distance_mm = ev.keypoints_vs_truth->distance_mm;
+  if (ev.geometric_consistency) {
+    const auto& gc = *ev.geometric_consistency;
+    for (std::size_t i = 0; i < gc.thresholds_px.size(); ++i)
+      if (gc.thresholds_px[i] == 5.0) r.gc_within = gc.within[i];
+    r.gc_detections = gc.detections;
+  }
+  r.walkway = walkway.size();
+  for (const metrics::GaitEvaluation& g : ev.gait) {
+    if (!g.walkway || g.source != "keypoints") continue;
+    r.footfalls = g.walkway->matches.size();
+    append(r.step, g.walkway->step_length_error_m);
+    append(r.stride, g.walkway->stride_length_error_m);
+    append(r.width, g.walkway->step_width_error_m);
+  }
+  return r;
+}
+
+std::string fixed(double value, int decimals) {
+  if (!std::isfinite(value)) return "-";
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, value);
+  return buffer;
+}
+
+std::string meanSpread(const std::vector<double>& errors) {
+  const metrics::ErrorSummary s = metrics::summarizeErrors(errors);
+  if (!s.valid) return "-";
+  return fixed(1000.0 * s.mean, 1) + "+-" + fixed(1000.0 * s.sigma_iqr, 1);
+}
+
+struct Summary {
+  double median = 0.0, p95 = 0.0;
+};
+
+Summary printRow(const std::string& scenario, const std::string& method, const std::vector<Figures>& runs) {
+  Figures sum;
+  Summary s;
+  double distance_sum = 0.0, seconds = 0.0;
+  std::size_t distance_count = 0;
+  for (const Figures& r : runs) {
+    sum.points += r.points;
+    sum.total += r.total;
+    sum.seen += r.seen;
+    sum.seen_reported += r.seen_reported;
+    s.median += r.distance_mm.median / runs.size();
+    s.p95 += r.distance_mm.p95_abs / runs.size();
+    sum.max_mm = std::max(sum.max_mm, r.max_mm);
+    distance_sum += r.distance_mm.mean_abs * r.distance_mm.count;
+    distance_count += r.distance_mm.count;
+    sum.acceleration_ss += r.acceleration_ss;
+    sum.truth_acceleration_ss += r.truth_acceleration_ss;
+    sum.gc_within += r.gc_within;
+    sum.gc_detections += r.gc_detections;
+    sum.footfalls += r.footfalls;
+    sum.walkway += r.walkway;
+    append(sum.step, r.step);
+    append(sum.stride, r.stride);
+    append(sum.width, r.width);
+    seconds += r.seconds / runs.size();
+  }
+  std::printf("%-22s %-8s %6.1f%% %6.1f%% %7s %7s %8s %7s %6s %6s %6s %13s %13s %13s %6s\n", scenario.c_str(),
+              method.c_str(), 100.0 * sum.points / std::max<std::size_t>(1, sum.total),
+              100.0 * sum.seen_reported / std::max<std::size_t>(1, sum.seen), fixed(s.median, 1).c_str(),
+              fixed(s.p95, 1).c_str(), fixed(sum.max_mm, 0).c_str(),
+              fixed(distance_count ? distance_sum / distance_count : NAN, 1).c_str(),
+              fixed(std::sqrt(sum.acceleration_ss / std::max(1e-300, sum.truth_acceleration_ss)), 2).c_str(),
+              fixed(sum.gc_detections ? static_cast<double>(sum.gc_within) / sum.gc_detections : NAN, 3).c_str(),
+              (std::to_string(sum.footfalls) + "/" + std::to_string(sum.walkway)).c_str(), meanSpread(sum.step).c_str(),
+              meanSpread(sum.stride).c_str(), meanSpread(sum.width).c_str(), fixed(seconds, 2).c_str());
+  std::fflush(stdout);
+  return s;
+}
+
+std::vector<trajectory::ReconstructionMethod> g_methods = {trajectory::ReconstructionMethod::kRobust,
+                                                           trajectory::ReconstructionMethod::kSpline,
+                                                           trajectory::ReconstructionMethod::kExplicit};
+bool g_quick = false;
+
+bool printTable() {
+  std::printf("Trajectory reconstruction against the true markers (seeds 1-3; see the top of bench_reconstruct.cpp)\n");
+  std::printf("%-22s %-8s %7s %7s %7s %7s %8s %7s %6s %6s %6s %13s %13s %13s %6s\n", "scenario", "method", "points",
+              "seen", "median", "p95", "max", "mean", "jitter", "GC_5", "feet", "step mm", "stride mm", "width mm", "s");
+  bool ok = true;
+  for (const Scenario& scenario : scenarios(g_quick)) {
+    std::map<trajectory::ReconstructionMethod, Summary> summaries;
+    for (trajectory::ReconstructionMethod method : g_methods) {
+      std::vector<Figures> runs;
+      for (std::uint64_t seed : kSeeds) runs.push_back(runOnce(scenario, seed, method));
+      summaries[method] = printRow(scenario.name, trajectory::methodName(method), runs);
+    }
+    if (scenario.name == "normal 1.0 m/s" && summaries.count(trajectory::ReconstructionMethod::kSpline) &&
+        summaries.count(trajectory::ReconstructionMethod::kRobust)) {
+      const Summary& spline = summaries[trajectory::ReconstructionMethod::kSpline];
+      const Summary& robust = summaries[trajectory::ReconstructionMethod::kRobust];
+      ok = ok && spline.median < robust.median && spline.p95 < robust.p95;
+    }
+  }
+  return ok;
+}
+
+void BM_SplineFit(benchmark::State& state) {
+  synth::SessionConfig config;
+  config.seed = 1;
+  config.duration = 10.0;
+  const synth::SyntheticSession session = synth::generateSession(config, {movi87()});
+  const Detections& detections = session.sets.front().observations.subject;
+  trajectory::ReconstructionOptions options;
+  options.method = trajectory::ReconstructionMethod::kSpline;
+  for (auto _ : state) {
+    const trajectory::ReconstructionResult result = trajectory::reconstruct(session.rig, detections, movi87().keypoints, options);
+    benchmark::DoNotOptimize(result.markers.xyz.data());
+    state.counters["iterations"] = result.iterations;
+  }
+  state.counters["frames"] = detections.frames;
+}
+BENCHMARK(BM_SplineFit)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+/// One keypoint of one frame seen by the default rig's 10 cameras (the session's first detections), as a cubic
+/// B-spline point of four control points: residuals only, then with the Jacobians, analytic and autodiff.
+struct FunctorFixture {
+  synth::SyntheticSession session;
+  std::vector<costs::PixelObservation> views;
+  std::vector<double> basis = {1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0, 0.0};
+  std::vector<Eigen::Vector3d> control;
+  FunctorFixture() : session(makeSession()) {
+    const Detections& d = session.sets.front().observations.subject;
+    const MarkerTrajectories& truth = session.sets.front().markers;
+    const int frame = 150, keypoint = d.numKeypoints() / 2;
+    for (int c = 0; c < d.numCameras(); ++c)
+      views.push_back({&session.rig.camera(d.camera_names[c]), Eigen::Vector2d(d.u(frame, c, keypoint), d.v(frame, c, keypoint)), 0.9});
+    views.erase(std::remove_if(views.begin(), views.end(), [](const costs::PixelObservation& v) { return !v.uv.allFinite(); }),
+                views.end());
+    for (int k = 0; k < 4; ++k) control.push_back(truth.point(frame - 1 + k, keypoint));
+  }
+  static synth::SyntheticSession makeSession() {
+    synth::SessionConfig config;
+    config.seed = 1;
+    config.duration = 10.0;
+    return synth::generateSession(config, {movi87()});
+  }
+};
+
+void runFunctor(benchmark::State& state, ceres::CostFunction& cost, const FunctorFixture& fx, bool jacobians) {
+  std::vector<const double*> parameters;
+  for (const auto& c : fx.control) parameters.push_back(c.data());
+  std::vector<double> residuals(cost.num_residuals());
+  std::vector<std::vector<double>> J(4, std::vector<double>(cost.num_residuals() * 3));
+  std::vector<double*> j = {J[0].data(), J[1].data(), J[2].data(), J[3].data()};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(cost.Evaluate(parameters.data(), residuals.data(), jacobians ? j.data() : nullptr));
+    benchmark::ClobberMemory();
+  }
+  state.counters["views"] = static_cast<double>(fx.views.size());
+}
+
+void BM_MultiViewReprojection(benchmark::State& state) {
+  static const FunctorFixture fx;
+  costs::MultiViewReprojection cost(fx.views, fx.basis);
+  runFunctor(state, cost, fx, state.range(0) != 0);
+}
+BENCHMARK(BM_MultiViewReprojection)->ArgName("jacobians")->Arg(0)->Arg(1);
+
+void BM_MultiViewReprojectionAutodiff(benchmark::State& state) {
+  static const FunctorFixture fx;
+  std::unique_ptr<ceres::CostFunction> cost(costs::MultiViewReprojectionFunctor::Create(fx.views, fx.basis));
+  runFunctor(state, *cost, fx, state.range(0) != 0);
+}
+BENCHMARK(BM_MultiViewReprojectionAutodiff)->ArgName("jacobians")->Arg(0)->Arg(1);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool table_only = false;
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--table-only") == 0) {
+      table_only = true;
+    } else if (std::strcmp(argv[i], "--quick") == 0) {
+      g_quick = true;
+    } else if (std::strncmp(argv[i], "--methods=", 10) == 0) {
+      g_methods.clear();
+      std::string list = argv[i] + 10;
+      for (const auto m : {trajectory::ReconstructionMethod::kRobust, trajectory::ReconstructionMethod::kSpline,
+                           trajectory::ReconstructionMethod::kExplicit})
+        if (list.find(trajectory::methodName(m)) != std::string::npos) g_methods.push_back(m);
+    } else {
+      argv[kept++] = argv[i];
+    }
+  }
+  argc = kept;
+  if (table_only) {
+    argv[argc++] = const_cast<char*>("--check-only");
+  }
+  return mmc::bench::checkThenRunBenchmarks(argc, argv, "mmc_bench_reconstruct", printTable,
+                                            "the spline fit is not better than robust triangulation");
+}

@@ -1,0 +1,480 @@
+// Trajectory reconstruction: 3D keypoint trajectories of a whole trial fitted to the 2D detections of every camera.
+//
+// The published pipeline's second finding (Cotton et al. 2023): fitting each keypoint's trajectory as a function of
+// time to all the 2D detections, with a robust reprojection loss plus smoothness and skeleton-consistency terms,
+// gives inverse kinematics half the pose noise of per-frame robust triangulation. Methods:
+//   kRobust    per-frame robust triangulation with the reprojection gate (triangulation/robust.hpp);
+//   kSpline    a uniform cubic B-spline per keypoint (trajectory/bspline.hpp; knot spacing ~0.1 s), its control
+//              points solved by Ceres on the robust reprojection term (costs/trajectory_reprojection.hpp), squared
+//              acceleration at the knots (costs/smoothness.hpp) and limb lengths against per-limb length parameters
+//              at the knots (costs/skeleton.hpp); initialised from robust triangulation;
+//   kExplicit  a free 3D point per frame with the same terms at the frames (the seed's explicit baseline);
+//   kImplicit  the published implicit MLP (trajectory/implicit_mlp.hpp) trained with Adam on the seed's terms
+//              (trajectory/reconstruction_loss.hpp), its output bias started at the robust triangulation's mean.
+// The cost (sums, no means; reprojection in px^2, the priors in units of their sigma):
+//   sum_{t,j,v} w_tjv rho(|pi_v(x_j(t)) - uv_tjv|)                   w = confidence, views with w > threshold
+// + 0.5 sum_{j,m} |x_j''(t_m)|^2 / sigma_a^2                          at the knots (spline) or frames (explicit)
+// + 0.5 sum_{l,m} (|x_a(t_m) - x_b(t_m)| - L_l)^2 / sigma_L^2        L_l a free length per limb
+// Support: a point (frame t, keypoint j) is reported only when, within +-support_window of t, there is a frame at
+// which at least two cameras saw j (confidence above the threshold); other points are NaN with confidence 0, and
+// counted.
+// Confidence of a reported point (the seed's, optimize_reconstruction.py): per-camera weights
+// w_v = exp(-|e_v| / 20 px) c_v (c_v the detection's confidence), then sum w_v^2 / sum w_v; 0 where no camera saw it
+// in that frame (the trajectory is interpolated there, and says so).
+#pragma once
+
+#include <mmc/camera/camera.hpp>
+#include <mmc/core/error.hpp>
+#include <mmc/core/keypoint_set.hpp>
+#include <mmc/core/types.hpp>
+#include <mmc/costs/robust_loss.hpp>
+#include <mmc/costs/skeleton.hpp>
+#include <mmc/costs/smoothness.hpp>
+#include <mmc/costs/trajectory_reprojection.hpp>
+#include <mmc/trajectory/bspline.hpp>
+#include <mmc/trajectory/implicit_mlp.hpp>
+#include <mmc/trajectory/reconstruction_loss.hpp>
+#include <mmc/triangulation/robust.hpp>
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mmc::trajectory {
+
+enum class ReconstructionMethod { kRobust, kSpline, kExplicit, kImplicit };
+
+inline const char* methodName(ReconstructionMethod method) {
+  switch (method) {
+    case ReconstructionMethod::kRobust: return "robust";
+    case ReconstructionMethod::kSpline: return "spline";
+    case ReconstructionMethod::kExplicit: return "explicit";
+    case ReconstructionMethod::kImplicit: return "implicit";
+  }
+  return "unknown";
+}
+
+struct ReconstructionOptions {
+  ReconstructionMethod method = ReconstructionMethod::kSpline;
+  /// Detections with a confidence above this enter the reprojection term, weighted by it. The seed uses 0.5; the
+  /// default keeps the low-confidence (occluded) detections at their low weight, because they still place a point
+  /// that only one confident view sees: in the synthetic world (occluded views 0.35 +- 0.12 with 3x the pixel noise)
+  /// they take the spline fit's p95 from ~70 to ~20 mm and break 2-against-2 ties of swapped views.
+  double confidence_threshold = 0.1;
+  costs::RobustLoss loss = costs::RobustLoss::paper();
+  /// Largest knot spacing of the spline (s); the trial is divided evenly.
+  double knot_spacing = 0.1;
+  /// Standard deviation of the acceleration prior (m/s^2); +infinity turns the term off.
+  double acceleration_sigma = 30.0;
+  /// Standard deviation of a limb's length about its fitted constant (m); +infinity turns the term off.
+  double limb_sigma = 0.02;
+  /// A point is reported when, within +- this (s), there is a frame at which >= min_support_cameras cameras saw it
+  /// with a confidence above support_confidence.
+  double support_window = 0.5;
+  double support_confidence = 0.5;
+  int min_support_cameras = 2;
+  /// The initial spline (fitted to the robust triangulation) finally leaves out points farther than this from it (m).
+  double initial_outlier_distance = 0.15;
+  /// Roll-off of the per-camera weights exp(-|e| / d) of the 3D confidence (px; the seed: 20).
+  double confidence_distance_px = 20.0;
+  int max_iterations = 20;
+  /// Threads for Ceres' residual evaluation and the triangulation-free parts (>= 1).
+  int num_threads = 1;
+  ceres::LinearSolverType linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
+  /// The initialisation (and the kRobust method itself).
+  triangulation::TriangulationOptions triangulation;
+  /// The network and its training (kImplicit); its `threads` follow num_threads when 0.
+  ImplicitMlpOptions implicit;
+};
+
+/// The three terms of the cost (see the top of this file).
+struct LossTerms {
+  double reprojection = 0.0;  ///< sum w rho (px^2)
+  double smoothness = 0.0;
+  double skeleton = 0.0;
+  double total() const { return reprojection + smoothness + skeleton; }
+};
+
+struct ReconstructionResult {
+  MarkerTrajectories markers;
+  /// frames x keypoints: the confidence-weighted mean reprojection error (px) over the views above the threshold in
+  /// that frame (NaN without views or for an unreported point), and the number of those views.
+  std::vector<double> reprojection_error_px;
+  std::vector<int> views;
+  int reported_points = 0;    ///< finite points in `markers`
+  int unsupported_points = 0; ///< points left out by the support rule (or that the robust method could not solve)
+  LossTerms initial, final;
+  int iterations = 0;
+  bool converged = false;
+  std::string solver_report;  ///< Ceres' full report (empty for kRobust)
+  double seconds = 0.0;       ///< wall time of the whole reconstruction
+};
+
+/// Called with a stage name and progress (done, total) as the reconstruction runs.
+using ReconstructionProgress = std::function<void(const std::string& stage, int done, int total)>;
+
+namespace detail {
+
+/// support[t * K + j]: within +-window frames of t there is a frame at which at least `min_cameras` cameras saw
+/// keypoint j above the threshold (a frame it could be triangulated at).
+inline std::vector<char> supportMask(const Detections& d, double threshold, int window, int min_cameras) {
+  const int F = d.frames, C = d.numCameras(), K = d.numKeypoints();
+  std::vector<char> support(static_cast<std::size_t>(F) * K, 0);
+  std::vector<int> prefix(static_cast<std::size_t>(F) + 1);
+  for (int j = 0; j < K; ++j) {
+    prefix[0] = 0;
+    for (int t = 0; t < F; ++t) {
+      int seen = 0;
+      for (int c = 0; c < C; ++c)
+        seen += d.confidence(t, c, j) > threshold && std::isfinite(d.u(t, c, j)) && std::isfinite(d.v(t, c, j));
+      prefix[t + 1] = prefix[t] + (seen >= min_cameras);
+    }
+    for (int t = 0; t < F; ++t) {
+      const int lo = std::max(0, t - window), hi = std::min(F, t + window + 1);
+      support[static_cast<std::size_t>(t) * K + j] = prefix[hi] > prefix[lo];
+    }
+  }
+  return support;
+}
+
+/// The views of keypoint j at frame t above the threshold.
+inline void pointViews(const Detections& d, const std::vector<const Camera*>& cameras, int t, int j, double threshold,
+                       std::vector<costs::PixelObservation>& views) {
+  views.clear();
+  for (int c = 0; c < d.numCameras(); ++c) {
+    const double conf = d.confidence(t, c, j), u = d.u(t, c, j), v = d.v(t, c, j);
+    if (conf > threshold && std::isfinite(u) && std::isfinite(v) && std::isfinite(conf))
+      views.push_back({cameras[c], Eigen::Vector2d(u, v), conf});
+  }
+}
+
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const ReconstructionProgress& progress, int max_iterations)
+      : progress_(progress), max_iterations_(max_iterations) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    if (progress_) progress_("fitting", summary.iteration, max_iterations_);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const ReconstructionProgress& progress_;
+  int max_iterations_;
+};
+
+/// Triangulated points of keypoint j that agree with most of their neighbours in time: point f is kept when at least
+/// half of the finite points g within +-window frames (when there are at least four) lie within d0 + v_max |t_f -
+/// t_g| of it (d0 = 5 cm, v_max =
+/// 5 m/s, about the fastest a foot moves in swing). A wrong identity or a left/right swap in a few views lasts several
+/// frames and moves the point by far more; a least-squares fit would follow it.
+inline std::vector<char> consistentInTime(const MarkerTrajectories& triangulated, int j, int window) {
+  constexpr double kD0 = 0.05, kMaxSpeed = 5.0;
+  const int F = triangulated.frames;
+  std::vector<char> keep(F, 0);
+  for (int f = 0; f < F; ++f) {
+    const Eigen::Vector3d x = triangulated.point(f, j);
+    if (!x.allFinite() || !(triangulated.pointConfidence(f, j) > 0.0)) continue;
+    int neighbours = 0, agreeing = 0;
+    for (int g = std::max(0, f - window); g < std::min(F, f + window + 1); ++g) {
+      if (g == f) continue;
+      const Eigen::Vector3d y = triangulated.point(g, j);
+      if (!y.allFinite() || !(triangulated.pointConfidence(g, j) > 0.0)) continue;
+      ++neighbours;
+      agreeing += (x - y).norm() <= kD0 + kMaxSpeed * std::abs(f - g) / triangulated.fps;
+    }
+    keep[f] = neighbours < 4 || 2 * agreeing >= neighbours;  // too few neighbours to outvote it: kept
+  }
+  return keep;
+}
+
+/// Robust initial spline of one keypoint from its triangulated points: the points consistentInTime(), weighted by
+/// their triangulation confidence, in least squares, then two rounds of Huber weights (down-weighting points more
+/// than 5 cm from the fit), then two rounds that also leave out points farther than `outlier_distance` (m).
+inline bool initialSpline(const UniformCubicBSpline& spline, const MarkerTrajectories& triangulated, int j,
+                          double outlier_distance, Eigen::MatrixX3d& control) {
+  const int F = triangulated.frames;
+  const std::vector<char> consistent = consistentInTime(triangulated, j, static_cast<int>(std::lround(0.33 * triangulated.fps)));
+  std::vector<double> t(F), w(F), base(F);
+  Eigen::MatrixX3d x(F, 3);
+  for (int f = 0; f < F; ++f) {
+    t[f] = f / triangulated.fps;
+    x.row(f) = triangulated.point(f, j).transpose();
+    base[f] = consistent[f] ? triangulated.pointConfidence(f, j) : 0.0;
+    w[f] = base[f];
+  }
+  constexpr double kLambda = 1e-3, kHuber = 0.05;
+  for (int round = 0; round < 5; ++round) {
+    if (!fitBSpline(spline, t, x, w, kLambda, control)) return false;
+    for (int f = 0; f < F; ++f) {
+      if (!(base[f] > 0.0)) continue;
+      const double r = (spline.evaluate(control, t[f]) - x.row(f)).norm();
+      w[f] = round >= 2 && r > outlier_distance ? 0.0 : base[f] * (r > kHuber ? kHuber / r : 1.0);
+    }
+  }
+  return true;
+}
+
+}  // namespace detail
+
+/// Reconstructs the 3D trajectories of every keypoint of `detections` (one person, frames x cameras x keypoints)
+/// seen by `rig` (cameras matched by name), with the limbs of `keypoints` for the skeleton term (its names must be
+/// the detections' keypoints, in order). Throws mmc::Error for inconsistent inputs and for degenerate data: fewer
+/// than two cameras, no detection above the confidence threshold, a non-positive rate.
+inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& detections, const KeypointSet& keypoints,
+                                        const ReconstructionOptions& options = {},
+                                        const ReconstructionProgress& progress = {}) {
+  const auto start_time = std::chrono::steady_clock::now();
+  const int F = detections.frames, C = detections.numCameras(), K = detections.numKeypoints();
+  check(detections.values.size() == static_cast<std::size_t>(F) * C * K * 3, "reconstruct",
+        "detections: expected frames x cameras x keypoints x 3 values");
+  check(std::isfinite(detections.fps) && detections.fps > 0.0, "reconstruct", "detections: expected a frame rate > 0, got ",
+        detections.fps);
+  check(F >= 1, "reconstruct", "detections: no frames");
+  check(C >= 2, "reconstruct", "detections: ", C, " camera(s); at least two are needed to reconstruct in 3D");
+  check(keypoints.names == detections.keypoint_names, "reconstruct", "keypoint set ", keypoints.name,
+        " does not name the detections' ", K, " keypoints in their order");
+  check(options.knot_spacing > 0.0 && std::isfinite(options.knot_spacing), "reconstruct", "knot spacing must be > 0 s");
+  check(options.acceleration_sigma > 0.0 && options.limb_sigma > 0.0, "reconstruct",
+        "acceleration_sigma and limb_sigma must be > 0 (+infinity turns a term off)");
+  check(options.support_window >= 0.0 && options.min_support_cameras >= 1 && options.num_threads >= 1 &&
+            options.max_iterations >= 0 && options.confidence_distance_px > 0.0,
+        "reconstruct", "invalid options (support window >= 0 s, min support cameras >= 1, threads >= 1)");
+  options.loss.validate("reconstruct: loss");
+  std::vector<const Camera*> cameras;
+  for (const std::string& name : detections.camera_names) cameras.push_back(&rig.camera(name));
+  long usable = 0;
+  for (int t = 0; t < F; ++t)
+    for (int c = 0; c < C; ++c)
+      for (int j = 0; j < K; ++j) usable += detections.confidence(t, c, j) > options.confidence_threshold;
+  check(usable > 0, "reconstruct", "no detection has a confidence above ", options.confidence_threshold,
+        " (all confidences zero?)");
+
+  ReconstructionResult result;
+  if (progress) progress("triangulating", 0, F);
+  triangulation::TriangulationProgress triangulation_progress;
+  if (progress) triangulation_progress = [&](int done, int total) { progress("triangulating", done, total); };
+  MarkerTrajectories triangulated =
+      triangulation::triangulate(rig, detections, options.triangulation, triangulation_progress);
+
+  std::vector<costs::PixelObservation> views;
+  auto finish = [&](MarkerTrajectories markers) {
+    // Statistics and the seed's 3D confidence from the reported points.
+    result.reprojection_error_px.assign(static_cast<std::size_t>(F) * K, std::numeric_limits<double>::quiet_NaN());
+    result.views.assign(static_cast<std::size_t>(F) * K, 0);
+    result.reported_points = result.unsupported_points = 0;
+    for (int t = 0; t < F; ++t) {
+      for (int j = 0; j < K; ++j) {
+        const std::size_t i = static_cast<std::size_t>(t) * K + j;
+        detail::pointViews(detections, cameras, t, j, options.confidence_threshold, views);
+        result.views[i] = static_cast<int>(views.size());
+        const Eigen::Vector3d x = markers.point(t, j);
+        if (!x.allFinite()) {
+          ++result.unsupported_points;
+          markers.pointConfidence(t, j) = 0.0;
+          continue;
+        }
+        ++result.reported_points;
+        double sum_w = 0.0, sum_w2 = 0.0, sum_c = 0.0, sum_ce = 0.0;
+        for (const auto& view : views) {
+          Eigen::Vector2d uv;
+          if (!view.camera->project(x, uv)) continue;
+          const double e = (uv - view.uv).norm();
+          const double w = std::exp(-e / options.confidence_distance_px) * view.weight;
+          sum_w += w;
+          sum_w2 += w * w;
+          sum_c += view.weight;
+          sum_ce += view.weight * e;
+        }
+        if (sum_c > 0.0) result.reprojection_error_px[i] = sum_ce / sum_c;
+        if (options.method != ReconstructionMethod::kRobust) markers.pointConfidence(t, j) = sum_w > 0.0 ? sum_w2 / sum_w : 0.0;
+      }
+    }
+    result.markers = std::move(markers);
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+    return std::move(result);
+  };
+  if (options.method == ReconstructionMethod::kRobust) return finish(std::move(triangulated));
+  const std::vector<char> support =
+      detail::supportMask(detections, options.support_confidence,
+                          static_cast<int>(std::floor(options.support_window * detections.fps + 1e-9)),
+                          options.min_support_cameras);
+  auto supported = [&](MarkerTrajectories markers) {
+    for (int t = 0; t < F; ++t)
+      for (int j = 0; j < K; ++j)
+        if (!support[static_cast<std::size_t>(t) * K + j]) markers.point(t, j).setConstant(std::numeric_limits<double>::quiet_NaN());
+    return markers;
+  };
+
+  if (options.method == ReconstructionMethod::kImplicit) {
+    const ReconstructionLoss loss(rig, detections, keypoints, options.confidence_threshold, options.loss);
+    ImplicitMlpOptions mlp = options.implicit;
+    if (mlp.threads == 0) mlp.threads = options.num_threads;
+    ImplicitMlpTrainer<float> trainer(loss, mlp);
+    trainer.initializeOutputBias(triangulated.xyz);
+    const auto loss_terms = [&](const MlpLossTerms& terms) {
+      LossTerms t;
+      t.reprojection = terms.data;
+      t.smoothness = terms.smoothness;
+      t.skeleton = terms.skeleton;
+      return t;
+    };
+    result.initial = loss_terms(trainer.evaluate(mlp.regulariser_start, false));
+    const MlpTrainingReport report = trainer.train([&](const MlpStepReport& step) {
+      if (progress) progress("training", static_cast<int>(step.step + 1), mlp.steps);
+      return true;
+    });
+    result.final = loss_terms(trainer.evaluate(mlp.regulariser_start, false));
+    result.iterations = static_cast<int>(report.steps);
+    result.converged = report.converged;
+    return finish(supported(trainer.trajectories(detections.keypoint_names, detections.fps)));
+  }
+
+  const bool spline_method = options.method == ReconstructionMethod::kSpline;
+  const UniformCubicBSpline spline = UniformCubicBSpline::covering(0.0, (F - 1) / detections.fps, options.knot_spacing);
+  const int B = spline_method ? spline.numControlPoints() : F;  // parameter blocks per keypoint
+  std::vector<double> parameters(static_cast<std::size_t>(K) * B * 3, 0.0);
+  auto block = [&](int j, int b) { return parameters.data() + (static_cast<std::size_t>(j) * B + b) * 3; };
+  std::vector<char> initialised(K, 0);
+  for (int j = 0; j < K; ++j) {
+    Eigen::MatrixX3d control;
+    if (!detail::initialSpline(spline, triangulated, j, options.initial_outlier_distance, control)) continue;
+    initialised[j] = 1;
+    for (int b = 0; b < B; ++b) {
+      const Eigen::RowVector3d x = spline_method ? Eigen::RowVector3d(control.row(b))
+                                                 : spline.evaluate(control, b / detections.fps);
+      Eigen::Map<Eigen::Vector3d>(block(j, b)) = x.transpose();
+    }
+  }
+  // Limb lengths: the median of the triangulated lengths.
+  std::vector<double> limb_lengths(keypoints.limbs.size(), 0.0);
+  std::vector<char> limb_used(keypoints.limbs.size(), 0);
+  for (std::size_t l = 0; l < keypoints.limbs.size(); ++l) {
+    const auto [a, b] = keypoints.limbs[l];
+    std::vector<double> lengths;
+    for (int t = 0; t < F; ++t) {
+      const double d = (triangulated.point(t, a) - triangulated.point(t, b)).norm();
+      if (std::isfinite(d)) lengths.push_back(d);
+    }
+    if (lengths.size() < 2 || !initialised[a] || !initialised[b]) continue;
+    std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+    limb_lengths[l] = lengths[lengths.size() / 2];
+    limb_used[l] = 1;
+  }
+
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  std::vector<ceres::ResidualBlockId> reprojection_blocks, smoothness_blocks, skeleton_blocks;
+  std::vector<double*> blocks;
+  for (int t = 0; t < F; ++t) {
+    std::array<double, 4> beta4;
+    const int first = spline_method ? spline.basis(t / detections.fps, beta4) : t;
+    std::vector<double> beta = spline_method ? std::vector<double>(beta4.begin(), beta4.end()) : std::vector<double>{1.0};
+    for (int j = 0; j < K; ++j) {
+      if (!initialised[j]) continue;
+      detail::pointViews(detections, cameras, t, j, options.confidence_threshold, views);
+      blocks.clear();
+      Eigen::Vector3d x0 = Eigen::Vector3d::Zero();
+      for (std::size_t k = 0; k < beta.size(); ++k) {
+        blocks.push_back(block(j, first + static_cast<int>(k)));
+        x0 += beta[k] * Eigen::Map<const Eigen::Vector3d>(blocks.back());
+      }
+      // Only views whose camera has the initial point in front (see costs/trajectory_reprojection.hpp).
+      views.erase(std::remove_if(views.begin(), views.end(),
+                                 [&](const costs::PixelObservation& v) {
+                                   Eigen::Vector2d uv;
+                                   return !v.camera->project(x0, uv);
+                                 }),
+                  views.end());
+      if (views.empty()) continue;
+      reprojection_blocks.push_back(
+          problem.AddResidualBlock(new costs::MultiViewReprojection(views, beta, options.loss), nullptr, blocks));
+    }
+  }
+  const double spacing = spline_method ? spline.spacing : 1.0 / detections.fps;
+  if (std::isfinite(options.acceleration_sigma)) {
+    for (int j = 0; j < K; ++j) {
+      if (!initialised[j]) continue;
+      for (int b = 0; b + 2 < B; ++b)
+        smoothness_blocks.push_back(problem.AddResidualBlock(
+            costs::AccelerationSmoothness::Create(spacing, options.acceleration_sigma), nullptr, block(j, b),
+            block(j, b + 1), block(j, b + 2)));
+    }
+  }
+  if (std::isfinite(options.limb_sigma)) {
+    const int knots = spline_method ? spline.numKnots() : F;
+    for (std::size_t l = 0; l < keypoints.limbs.size(); ++l) {
+      if (!limb_used[l]) continue;
+      const auto [a, b] = keypoints.limbs[l];
+      for (int m = 0; m < knots; ++m) {
+        if (spline_method) {
+          skeleton_blocks.push_back(problem.AddResidualBlock(
+              costs::SplineLimbLengthError::Create(options.limb_sigma), nullptr,
+              {block(a, m), block(a, m + 1), block(a, m + 2), block(b, m), block(b, m + 1), block(b, m + 2),
+               &limb_lengths[l]}));
+        } else {
+          skeleton_blocks.push_back(problem.AddResidualBlock(costs::LimbLengthError::Create(options.limb_sigma),
+                                                             nullptr, block(a, m), block(b, m), &limb_lengths[l]));
+        }
+      }
+    }
+  }
+  auto evaluateTerms = [&]() {
+    LossTerms terms;
+    auto sum = [&](const std::vector<ceres::ResidualBlockId>& ids) {
+      if (ids.empty()) return 0.0;
+      ceres::Problem::EvaluateOptions evaluate;
+      evaluate.residual_blocks = ids;
+      evaluate.num_threads = options.num_threads;
+      double cost = 0.0;
+      problem.Evaluate(evaluate, &cost, nullptr, nullptr, nullptr);
+      return cost;
+    };
+    terms.reprojection = sum(reprojection_blocks);
+    terms.smoothness = sum(smoothness_blocks);
+    terms.skeleton = sum(skeleton_blocks);
+    return terms;
+  };
+  if (problem.NumResidualBlocks() > 0) {
+    result.initial = evaluateTerms();
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = options.linear_solver;
+    solver.max_num_iterations = options.max_iterations;
+    solver.num_threads = options.num_threads;
+    solver.function_tolerance = 1e-7;
+    solver.minimizer_progress_to_stdout = false;
+    solver.logging_type = ceres::SILENT;
+    detail::ProgressCallback callback(progress, options.max_iterations);
+    if (progress) solver.callbacks.push_back(&callback);
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver, &problem, &summary);
+    check(summary.IsSolutionUsable(), "reconstruct", "the solver failed: ", summary.message);
+    result.final = evaluateTerms();
+    result.iterations = static_cast<int>(summary.iterations.size()) - 1;
+    result.converged = summary.termination_type == ceres::CONVERGENCE;
+    result.solver_report = summary.FullReport();
+  }
+
+  MarkerTrajectories markers(F, detections.keypoint_names, detections.fps);
+  for (int j = 0; j < K; ++j) {
+    if (!initialised[j]) continue;
+    Eigen::MatrixX3d control;
+    if (spline_method) control = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(block(j, 0), B, 3);
+    for (int t = 0; t < F; ++t) {
+      if (!support[static_cast<std::size_t>(t) * K + j]) continue;
+      markers.point(t, j) = spline_method ? Eigen::Vector3d(spline.evaluate(control, t / detections.fps).transpose())
+                                          : Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(block(j, t)));
+    }
+  }
+  return finish(std::move(markers));
+}
+
+}  // namespace mmc::trajectory

@@ -100,3 +100,11 @@ if(TARGET mmc::urdf AND TARGET mmc::toml)
     target_compile_options(mmc_bench_eval PRIVATE -Wall -Wextra -Wpedantic)
   endif()
 endif()
+
+# --- mmc_bench_mlp: one implicit-MLP training step at the published size against the sgemm peak; accuracy vs steps ---
+add_executable(mmc_bench_mlp bench_mlp.cpp)
+target_link_libraries(mmc_bench_mlp PRIVATE mmc::mmc benchmark::benchmark)
+mmc_benchmark_flags(mmc_bench_mlp)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(mmc_bench_mlp PRIVATE -Wall -Wextra -Wpedantic)
+endif()

@@ -17,6 +17,14 @@
 // robust triangulation's means (ImplicitMlpTrainer::initializeOutputBias). The table prints the distance to the
 // true points after a number of steps (median, p95, max, RMS) and mmc's robust triangulation of the same detections.
 //
+// Measured 2026-12-21 on the 2-core AMD EPYC (Zen 5) shared with four builds (baseline x86-64 flags, load 9): Eigen
+// sgemm 20.6-25.7 GFLOP/s on 1 thread, 31.5-31.8 on 2; a step 246-272 ms = 22-25 GFLOP/s = 70-78 % of the 2-thread
+// peak, so 3.4-3.8 h for the published 50 000 steps (load 17-19: 1.3-1.4 s a step, 69-76 % of that load's peak).
+// The seed loss with its gradient: 15.6 ms. Accuracy (--accuracy-steps 2000, load 17-20): robust triangulation
+// median / p95 / max / RMS 4.9 / 9.4 / 828 / 7.7 mm; the MLP after 250 steps 93 / 279 / 925 / 142, 500 steps
+// 16.4 / 63 / 406 / 31.8, 1000 steps 12.9 / 22.6 / 151 / 14.7, 2000 steps 8.3 / 13.5 / 41.6 / 8.9 mm (the warmup
+// ends at 1000 and the regularisers start after 5000, so 2000 steps are early in the published 50 000).
+//
 // Usage: mmc_bench_mlp [--check-only] [--accuracy-steps N] [--threads T] [Google Benchmark flags].
 #include <mmc/camera/camera.hpp>
 #include <mmc/core/types.hpp>
@@ -421,8 +429,6 @@ void BM_MlpTrainingStep300Frames(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(trainer.step().loss.total);
   const double flops = trainer.network().trainingStepFlops(kFrames);
   state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9 * state.iterations(), benchmark::Counter::kIsRate);
-  state.counters["50k steps h"] = benchmark::Counter(50000.0 / 3600 * state.iterations(),
-                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_MlpTrainingStep300Frames)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -36,6 +36,7 @@ find_package(tinyxml2 QUIET)
 find_package(console_bridge QUIET)
 find_package(Ceres QUIET)
 find_package(OpenCV QUIET COMPONENTS core imgproc calib3d aruco imgcodecs videoio)
+find_package(Threads)
 
 # --- mmc::mmc: the math core (Eigen only) and the io that needs only toml++ --------------------------
 add_library(mmc INTERFACE)
@@ -93,6 +94,21 @@ if(OpenCV_FOUND)
   list(APPEND MMC_EXPORTED_TARGETS mmc_opencv)
 endif()
 
+# --- mmc::aravis: multi-camera capture from GigE Vision cameras (Aravis 0.8, optional) -----------------------
+# Only when pkg-config finds aravis-0.8; everything else in mmc builds and tests without it.
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+find_package(Aravis QUIET)
+if(Aravis_FOUND AND TARGET mmc_json)
+  add_library(mmc_aravis INTERFACE)
+  add_library(mmc::aravis ALIAS mmc_aravis)
+  set_target_properties(mmc_aravis PROPERTIES EXPORT_NAME aravis)
+  target_link_libraries(mmc_aravis INTERFACE mmc mmc_json Aravis::Aravis Threads::Threads)
+  list(APPEND MMC_EXPORTED_TARGETS mmc_aravis)
+  message(STATUS "mmc: Aravis ${Aravis_VERSION} found: building mmc::aravis, mmc capture and its tests")
+else()
+  message(STATUS "mmc: aravis-0.8 not found by pkg-config (or nlohmann_json missing): no capture")
+endif()
+
 include(cmake/mmcTesting.cmake)
 
 if(MMC_BUILD_TESTS)
@@ -117,6 +133,12 @@ if(MMC_INSTALL)
   set(MMC_HAVE_URDF ${urdfdom_FOUND})
   set(MMC_HAVE_CERES ${Ceres_FOUND})
   set(MMC_HAVE_OPENCV ${OpenCV_FOUND})
+  if(TARGET mmc_aravis)
+    set(MMC_HAVE_ARAVIS ON)
+    install(FILES cmake/FindAravis.cmake DESTINATION ${CMAKE_INSTALL_DATADIR}/mmc/cmake)
+  else()
+    set(MMC_HAVE_ARAVIS OFF)
+  endif()
   configure_package_config_file(cmake/mmcConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/mmcConfig.cmake
     INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/mmc/cmake)
   write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/mmcConfigVersion.cmake

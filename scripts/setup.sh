@@ -8,6 +8,7 @@ packages=(
   libeigen3-dev libceres-dev liburdfdom-dev libtinyxml2-dev libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
   libopencv-dev libgtest-dev libgmock-dev libbenchmark-dev
   libdart-dev libdart-utils-urdf-dev liborocos-kdl-dev libkdl-parser-dev
+  libaravis-dev aravis-tools libusb-1.0-0-dev
 )
 missing=()
 for p in "${packages[@]}"; do

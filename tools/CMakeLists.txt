@@ -19,6 +19,14 @@ target_compile_definitions(mmc_tool_commands PRIVATE
   MMC_INSTALL_MODELS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mmc/models"
   MMC_SOURCE_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 
+# `mmc capture` records only where Aravis was found (mmc::aravis); elsewhere it says how to get it. The definition
+# and the Aravis include paths are private to capture.cpp, so the other commands and the tests build as before.
+target_sources(mmc_tool_commands PRIVATE capture.cpp)
+if(TARGET mmc::aravis AND TARGET mmc::opencv)
+  set_source_files_properties(capture.cpp PROPERTIES COMPILE_DEFINITIONS MMC_HAVE_ARAVIS=1)
+  target_link_libraries(mmc_tool_commands PRIVATE mmc::aravis)
+endif()
+
 # The target is mmc_tool because mmc is the header library's name; the binary is called mmc.
 add_executable(mmc_tool main.cpp)
 target_link_libraries(mmc_tool PRIVATE mmc_tool_commands)

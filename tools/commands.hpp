@@ -57,6 +57,11 @@ int runSynth(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// [--json F]`: every metric of a reconstruction against its detections and the truth.
 int runEval(int argc, char** argv, std::ostream& out, std::ostream& err);
 
+/// `mmc capture --camera IP [--camera IP ...] [--fps F] [--duration S] --out DIR`: records GigE Vision cameras
+/// (Aravis) into lossless video, per-frame timestamps and a sync report. In builds without Aravis it says so
+/// and exits 1.
+int runCapture(int argc, char** argv, std::ostream& out, std::ostream& err);
+
 inline int runModel(int argc, char** argv) { return runModel(argc, argv, std::cout, std::cerr); }
 inline int runModelInfo(int argc, char** argv) { return runModelInfo(argc, argv, std::cout, std::cerr); }
 inline int runDemo(int argc, char** argv) { return runDemo(argc, argv, std::cout, std::cerr); }
@@ -76,6 +81,7 @@ inline const std::vector<Command>& commands() {
        runSynth},
       {"eval", "score a reconstruction (GC, marker error, limits, noise, truth, walkway): 'mmc eval --truth DIR ...'",
        runEval},
+      {"capture", "record GigE Vision cameras (Aravis): 'mmc capture --camera IP ... --out DIR'", runCapture},
   };
   return table;
 }

@@ -110,6 +110,7 @@ if(TARGET mmc::urdf AND TARGET mmc::toml AND TARGET mmc::ceres)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(mmc_bench_reconstruct PRIVATE -Wall -Wextra -Wpedantic)
   endif()
+endif()
 
 # --- mmc_bench_mlp: one implicit-MLP training step at the published size against the sgemm peak; accuracy vs steps ---
 add_executable(mmc_bench_mlp bench_mlp.cpp)
@@ -117,4 +118,15 @@ target_link_libraries(mmc_bench_mlp PRIVATE mmc::mmc benchmark::benchmark)
 mmc_benchmark_flags(mmc_bench_mlp)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(mmc_bench_mlp PRIVATE -Wall -Wextra -Wpedantic)
+endif()
+
+# --- mmc_bench_capture: sustained frame rate and CPU per camera, 2 and 4 GigE Vision fake cameras (Aravis only) ---
+if(TARGET mmc::aravis AND TARGET mmc::opencv)
+  add_executable(mmc_bench_capture bench_capture.cpp)
+  target_link_libraries(mmc_bench_capture PRIVATE mmc::mmc mmc::aravis mmc::opencv benchmark::benchmark)
+  target_compile_definitions(mmc_bench_capture PRIVATE MMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  mmc_benchmark_flags(mmc_bench_capture)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(mmc_bench_capture PRIVATE -Wall -Wextra -Wpedantic)
+  endif()
 endif()

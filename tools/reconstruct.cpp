@@ -6,6 +6,7 @@
 
 #include <mmc/io/calibration_toml.hpp>
 #include <mmc/io/trc.hpp>
+#include <mmc/metrics/geometric_consistency.hpp>
 #include <mmc/trajectory/reconstruct.hpp>
 
 #include <CLI/CLI.hpp>
@@ -153,8 +154,11 @@ int runReconstruct(int argc, char** argv, std::ostream& out, std::ostream& err) 
           << result.initial.skeleton << " -> " << result.final.skeleton << " (" << result.iterations << " iterations"
           << (result.converged ? ", converged" : "") << ")\n";
     }
+    const metrics::GeometricConsistency gc = metrics::geometricConsistency(rig, input.detections, result.markers);
     out << "Mean reprojection error " << (count ? sum / count : std::numeric_limits<double>::quiet_NaN())
-        << " px; " << result.seconds << " s\nWrote " << output
+        << " px; GC_5 " << (gc.valid ? gc.at(5.0) : std::numeric_limits<double>::quiet_NaN()) << ", GC_10 "
+        << (gc.valid ? gc.at(10.0) : std::numeric_limits<double>::quiet_NaN()) << " of " << gc.detections
+        << " detections (confidence >= 0.5); " << result.seconds << " s\nWrote " << output
         << (confidence_csv.empty() ? "" : " and " + confidence_csv) << "\n";
     return 0;
   });

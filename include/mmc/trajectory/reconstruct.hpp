@@ -15,9 +15,10 @@
 //   sum_{t,j,v} w_tjv rho(|pi_v(x_j(t)) - uv_tjv|)                   w = confidence, views with w > threshold
 // + 0.5 sum_{j,m} |x_j''(t_m)|^2 / sigma_a^2                          at the knots (spline) or frames (explicit)
 // + 0.5 sum_{l,m} (|x_a(t_m) - x_b(t_m)| - L_l)^2 / sigma_L^2        L_l a free length per limb
-// Support: a point (frame t, keypoint j) is reported only when, within +-support_window of t, there is a frame at
-// which at least two cameras saw j (confidence above the threshold); other points are NaN with confidence 0, and
-// counted.
+// Support: a point (frame t, keypoint j) is reported only when, within +-support_window of t (0.25 s), there is a
+// frame at which at least two cameras saw j (confidence above 0.5), and when it reprojects into its confident views
+// of frame t within max_reported_error_px on average (a failed fit otherwise); other points are NaN with
+// confidence 0, and counted.
 // Confidence of a reported point (the seed's, optimize_reconstruction.py): per-camera weights
 // w_v = exp(-|e_v| / 20 px) c_v (c_v the detection's confidence), then sum w_v^2 / sum w_v; 0 where no camera saw it
 // in that frame (the trajectory is interpolated there, and says so).
@@ -78,8 +79,11 @@ struct ReconstructionOptions {
   double limb_sigma = 0.02;
   /// A point is reported when, within +- this (s), there is a frame at which >= min_support_cameras cameras saw it
   /// with a confidence above support_confidence.
-  double support_window = 0.5;
+  double support_window = 0.25;
   double support_confidence = 0.5;
+  /// A reported point whose mean reprojection error over its views with a confidence above support_confidence
+  /// exceeds this (px), or that is behind one of their cameras, is dropped as a failed fit (counted unsupported).
+  double max_reported_error_px = 30.0;
   int min_support_cameras = 2;
   /// The initial spline (fitted to the robust triangulation) finally leaves out points farther than this from it (m).
   double initial_outlier_distance = 0.15;
@@ -275,7 +279,27 @@ inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& 
         const std::size_t i = static_cast<std::size_t>(t) * K + j;
         detail::pointViews(detections, cameras, t, j, options.confidence_threshold, views);
         result.views[i] = static_cast<int>(views.size());
-        const Eigen::Vector3d x = markers.point(t, j);
+        Eigen::Vector3d x = markers.point(t, j);
+        if (x.allFinite() && options.method != ReconstructionMethod::kRobust) {
+          // The failed-fit check (options.max_reported_error_px) over the confident views.
+          double sum_e = 0.0;
+          int confident = 0;
+          bool behind = false;
+          for (const auto& view : views) {
+            if (!(view.weight > options.support_confidence)) continue;
+            Eigen::Vector2d uv;
+            if (!view.camera->project(x, uv)) {
+              behind = true;
+              break;
+            }
+            sum_e += (uv - view.uv).norm();
+            ++confident;
+          }
+          if (behind || (confident > 0 && sum_e / confident > options.max_reported_error_px)) {
+            markers.point(t, j).setConstant(std::numeric_limits<double>::quiet_NaN());
+            x = markers.point(t, j);
+          }
+        }
         if (!x.allFinite()) {
           ++result.unsupported_points;
           markers.pointConfidence(t, j) = 0.0;

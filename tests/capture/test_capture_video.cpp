@@ -26,7 +26,9 @@ TEST(CaptureVideo, Ffv1VideoReadsBackBitForBit) {
   MockSource source(script);
   source.open();
   source.configure({});
-  Recorder recorder({&source}, {}, [&](int, const Frame& first) {
+  RecorderOptions options;
+  options.queue_frames = 1000;  // the mock delivers at once: no overruns
+  Recorder recorder({&source}, options, [&](int, const Frame& first) {
     return std::make_unique<VideoFrameSink>(dir / "cam1.avi", 30.0, first.width, first.height);
   });
   const std::vector<CameraLog> logs = recorder.run();

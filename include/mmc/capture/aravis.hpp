@@ -278,7 +278,7 @@ class AravisSource : public CameraSource {
   }
 
   void stop() noexcept override {
-    if (acquiring_ && camera_) {
+    if (acquiring_ && camera_ && !control_lost_.load()) {  // a lost camera would only make each write time out
       GError* error = nullptr;
       arv_camera_stop_acquisition(camera_, &error);  // bounded by GVCP's retries on a dead camera
       g_clear_error(&error);

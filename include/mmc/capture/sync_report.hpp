@@ -84,7 +84,7 @@ struct CameraSyncSummary {
   std::int64_t dropped = 0, late = 0, incomplete = 0, overruns = 0;
   /// Session frames (see SyncReport) in which this camera has no usable (complete, in-order) frame.
   std::int64_t missing = 0;
-  double median_period_s = std::numeric_limits<double>::quiet_NaN();  ///< of consecutive usable frames, per id step
+  double median_period_s = std::numeric_limits<double>::quiet_NaN();  ///< robustPeriod() of its usable frames, s
   double period_error = std::numeric_limits<double>::quiet_NaN();     ///< median period * fps - 1 (0.01 = 1 % slow)
   bool lost = false;
   std::string lost_reason;
@@ -115,6 +115,25 @@ struct SyncReport {
   std::vector<std::int64_t> time_ns; ///< per session frame, its earliest timestamp on the timebase (0 if empty)
 };
 
+/// A camera's frame period in seconds from its usable frames `frames` ((index, record) pairs in index order): the
+/// median of (t[j + h] - t[j]) / (index[j + h] - index[j]) with h half their number, a Theil-Sen slope over half
+/// the run, so that the jitter of single frames (host arrival times, a loaded machine) averages out and outliers
+/// do not count. NaN with fewer than two frames.
+inline double robustPeriod(const CameraLog& log, const std::vector<std::pair<std::int64_t, std::int64_t>>& frames,
+                           Timebase timebase) {
+  const auto stamp = [&](std::int64_t i) {
+    const FrameRecord& r = log.frames[static_cast<std::size_t>(i)];
+    return static_cast<double>(timebase == Timebase::kDevice ? r.device_timestamp_ns : r.host_timestamp_ns);
+  };
+  const std::size_t n = frames.size(), h = std::max<std::size_t>(1, n / 2);
+  std::vector<double> slopes;
+  for (std::size_t j = 0; j + h < n; ++j)
+    if (frames[j + h].first > frames[j].first)
+      slopes.push_back((stamp(frames[j + h].second) - stamp(frames[j].second)) * 1e-9 /
+                       static_cast<double>(frames[j + h].first - frames[j].first));
+  return slopes.empty() ? std::numeric_limits<double>::quiet_NaN() : metrics::quantile(slopes, 0.5);
+}
+
 /// The sync report of `logs` recorded at `fps` frames per second, matching frames on `timebase`.
 inline SyncReport computeSyncReport(const std::vector<CameraLog>& logs, double fps, Timebase timebase) {
   check(fps > 0 && std::isfinite(fps), "computeSyncReport", "fps must be positive, got ", fps);
@@ -144,14 +163,10 @@ inline SyncReport computeSyncReport(const std::vector<CameraLog>& logs, double f
   if (reference >= 0) {
     // The reference's time at index k: t0 + k * period, t0 the median of (t - k * period) over its frames, with its
     // own median period (the camera's clock, not the nominal rate).
-    std::vector<double> periods, intercepts;
+    std::vector<double> intercepts;
     const auto& ref = by_index[reference];
-    for (std::size_t j = 1; j < ref.size(); ++j)
-      if (ref[j].first > ref[j - 1].first)
-        periods.push_back(static_cast<double>(stamp(logs[reference].frames[ref[j].second]) -
-                                              stamp(logs[reference].frames[ref[j - 1].second])) /
-                          static_cast<double>(ref[j].first - ref[j - 1].first));
-    const double period = periods.empty() ? period_ns : metrics::quantile(periods, 0.5);
+    const double measured = robustPeriod(logs[reference], ref, timebase);
+    const double period = std::isfinite(measured) ? measured * 1e9 : period_ns;
     for (const auto& [k, i] : ref)
       intercepts.push_back(static_cast<double>(stamp(logs[reference].frames[i])) - static_cast<double>(k) * period);
     const double t0 = metrics::quantile(intercepts, 0.5);
@@ -238,19 +253,8 @@ inline SyncReport computeSyncReport(const std::vector<CameraLog>& logs, double f
     s.lost = log.lost;
     s.lost_reason = log.lost_reason;
     for (const auto& m : report.matched) s.missing += m[c] < 0;
-    std::vector<double> periods;
-    const FrameRecord* previous = nullptr;
-    for (const FrameRecord& r : log.frames) {
-      if (!usable(r)) continue;
-      if (previous && r.index > previous->index)
-        periods.push_back(static_cast<double>(stamp(r) - stamp(*previous)) * 1e-9 /
-                          static_cast<double>(r.index - previous->index));
-      previous = &r;
-    }
-    if (!periods.empty()) {
-      s.median_period_s = metrics::quantile(periods, 0.5);
-      s.period_error = s.median_period_s * fps - 1.0;
-    }
+    s.median_period_s = robustPeriod(log, by_index[c], timebase);
+    if (std::isfinite(s.median_period_s)) s.period_error = s.median_period_s * fps - 1.0;
     report.per_camera.push_back(s);
   }
   return report;

@@ -100,3 +100,15 @@ if(TARGET mmc::urdf AND TARGET mmc::toml)
     target_compile_options(mmc_bench_eval PRIVATE -Wall -Wextra -Wpedantic)
   endif()
 endif()
+
+# --- mmc_bench_gait: the synthetic gait's figures over a sweep of subjects, speeds and impairments, then timings ---
+if(TARGET mmc::urdf AND TARGET mmc::toml)
+  add_executable(mmc_bench_gait bench_gait.cpp)
+  target_link_libraries(mmc_bench_gait PRIVATE mmc::mmc mmc::urdf mmc::toml benchmark::benchmark)
+  target_include_directories(mmc_bench_gait PRIVATE ${PROJECT_SOURCE_DIR}/tests)  # synth/gait_figures.hpp
+  target_compile_definitions(mmc_bench_gait PRIVATE MMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  mmc_benchmark_flags(mmc_bench_gait)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(mmc_bench_gait PRIVATE -Wall -Wextra -Wpedantic)
+  endif()
+endif()

@@ -106,10 +106,9 @@ TEST(Evaluation, TheTruthScoresPerfectlyAgainstItself) {
   ASSERT_TRUE(ev.gait[0].walkway.has_value());
   EXPECT_EQ(ev.gait[0].walkway->matches.size(), ev.gait[0].footfalls.size());
   EXPECT_EQ(ev.gait[0].walkway_timing->matches.size(), s.walkway.size());
-  // Zeni's heel strike comes before the true contact (the heel is furthest ahead of the pelvis in terminal swing),
-  // by less than 0.15 s; the stride lengths (same heel marker on both ends) agree with the walkway's within 5 mm.
-  EXPECT_LT(ev.gait[0].walkway->heel_strike_s.mean, 0.0);
-  EXPECT_GT(ev.gait[0].walkway->heel_strike_s.mean, -0.15);
+  // Zeni's heel strike falls within one frame (30 fps) of the true contact (the synthetic walk lands at Zeni's
+  // event); the stride lengths (same heel marker on both ends) agree with the walkway's within 5 mm.
+  EXPECT_LT(std::abs(ev.gait[0].walkway->heel_strike_s.mean), 1.0 / 30.0);
   if (ev.gait[0].walkway->stride_length_m.valid) {
     EXPECT_LT(ev.gait[0].walkway->stride_length_m.max_abs, 0.005);
   }

@@ -19,6 +19,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -160,6 +161,10 @@ struct Walk {
   int forced_heel_strikes = 0;
 };
 
+/// Largest error (m) of a generated walk's steady-state step lengths and step width (against the requested stride,
+/// asymmetry and width); generateWalk() throws mmc::Error beyond it.
+inline constexpr double kMaxStepError = 0.001;
+
 namespace detail {
 
 inline double smoothstep(double x) {
@@ -168,6 +173,11 @@ inline double smoothstep(double x) {
   return x * x * (3.0 - 2.0 * x);
 }
 inline double fractional(double x) { return x - std::floor(x); }
+
+/// Phase (cycles) after the nominal heel strike at which the swing heel lands. The nominal strike is the measured
+/// cycle's phase 0, found by Zeni et al. 2008 (the heel's maximum lead over the pelvis); in the source walk's own
+/// heel marker (markers_walk.trc, R.Heel) the heel stops moving forward and comes down 0.01-0.04 cycles after it.
+inline constexpr double kContactPhase = 0.01;
 
 /// A smooth window over the periodic phase interval [from, to] (cycles, to may exceed from + 1 is not allowed),
 /// rising and falling over `ramp`: 1 inside, 0 outside.
@@ -211,14 +221,38 @@ struct PhaseTable {
   }
 };
 
+/// The share of PatternKnobs::landing over the stance side's phase (toe off at `toe_off`): rising over the 0.08
+/// cycles before the other foot's planned contact (0.5 + kContactPhase) to 1 at it, so that the swing foot comes
+/// down onto the floor there rather than skimming it over terminal swing, held through pre-swing and falling to 0
+/// from 0.05 to 0.20 cycles after toe off, once the knee flexion of early swing has lifted the foot (taken away
+/// earlier, it would push the toes back into the floor).
+inline double landingProfile(double phase, double toe_off) {
+  const double contact = 0.5 + kContactPhase;
+  return smoothstep((phase - (contact - 0.08)) / 0.08) * (1.0 - smoothstep((phase - toe_off - 0.05) / 0.15));
+}
+
+/// Extension of the toes in swing (rad; mtp_angle is its negative: its positive sense flexes the toes, and the
+/// oblique joint axis turns the toes up by 0.81 of it) at the cycle's phase `psi` (0-1) with toe off at `toe_off`:
+/// 25 deg from just after toe off through early swing, where the foot is still pitched steeply down and the toe tip
+/// would otherwise dip below the floor, relaxing to 10 deg by late swing and to 0 at heel strike. The measured MTP
+/// joint is most extended at toe off and stays extended through swing (the long toe extensors act in swing); in
+/// stance the model's toes stay in line with the foot, which rolls over the toe tip after heel off (FootGeometry).
+inline double swingToeExtension(double psi, double toe_off) {
+  constexpr double kPeak = 25.0 * kTwoPi / 360.0, kLate = 10.0 * kTwoPi / 360.0;
+  const double rise = smoothstep((psi - toe_off) / 0.03);
+  const double relax = kPeak - (kPeak - kLate) * smoothstep((psi - toe_off - 0.13) / 0.15);
+  return rise * relax * (1.0 - smoothstep((psi - 0.94) / 0.06));
+}
+
 /// Knobs the generator solves for.
 struct PatternKnobs {
   double amplitude = 1.0;
   double abduction = 0.0;
   double flexion_asymmetry = 0.0;
   std::array<double, 2> circumduction = {0.0, 0.0};
-  /// Knee flexion (rad, with half as much ankle dorsiflexion) added to a side's stance leg in late single support,
-  /// lowering the pelvis so that the other foot comes down in time (where it would otherwise hover: small steps).
+  /// Knee flexion (rad, with half as much ankle dorsiflexion) added to a side's stance leg in late single support
+  /// (see landingProfile()), lowering the pelvis so that the other foot comes down in time (where it would otherwise
+  /// hover: small steps).
   std::array<double, 2> landing = {0.0, 0.0};
   /// Constant pelvic list (rad, about world +X: positive lowers the right side) that evens out a leg-length
   /// difference at heel strike.
@@ -232,6 +266,8 @@ struct PatternKnobs {
   std::array<PhaseTable, 2> knee_correction;
   std::array<PhaseTable, 2> ankle_correction;
   std::array<PhaseTable, 2> hip_adduction_correction;
+  /// Toe extension (rad of mtp extension, by the side's phase) over late stance; see stanceToeExtension().
+  std::array<PhaseTable, 2> toe_extension;
 };
 
 /// The joint angles of the walk as a function of time (all model coordinates but the pelvis translations, which
@@ -242,10 +278,14 @@ class GaitPattern {
               const GaitConfig& config, const PatternKnobs& knobs)
       : cycle_(cycle), parameters_(parameters), config_(config), knobs_(knobs), num_coordinates_(model.numCoordinates()) {
     period_ = parameters.cycleTime();
-    // Phase warp psi = phi + alpha sin(2 pi phi) / (2 pi): keeps heel strikes at 0 and 1/2 and moves toe off from
-    // the cycle's to the requested stance fraction.
-    const double s = std::clamp(parameters.stance_fraction, 0.57, 0.72);
-    warp_alpha_ = (cycle.toe_off_phase - s) * kTwoPi / std::sin(kTwoPi * s);
+    // Phase warp (see warped()): the requested contralateral toe off, toeOffPhase() - 1/2, onto the cycle's.
+    warp_knot_ = toeOffPhase() - 0.5;
+    warp_value_ = cycle.toe_off_phase - 0.5;
+    check(warp_knot_ > 0.0 && warp_knot_ < 0.5 && warp_value_ > 0.0 && warp_value_ < 0.5, "GaitPattern",
+          "expected toe off between 50 and 100 % of the cycle, got ", toeOffPhase(), " (requested) and ",
+          cycle.toe_off_phase, " (the cycle's)");
+    const double d1 = warp_value_ / warp_knot_, d2 = (0.5 - warp_value_) / (0.5 - warp_knot_);
+    warp_slope_ = 2.0 * d1 * d2 / (d1 + d2);
     auto find = [&](const std::string& name) {
       const int c = model.findCoordinate(name);
       check(c >= 0, "GaitPattern", "the model has no coordinate '", name, "'");
@@ -290,10 +330,27 @@ class GaitPattern {
   double period() const { return period_; }
   /// Phase (cycles) of a side at time t: right heel strike at integers, left at half-integers (right phase - 1/2).
   double phase(Side side, double t) const { return t / period_ - (side == Side::Left ? 0.5 : 0.0); }
-  /// The warped phase at which the cycle's curves are evaluated.
-  double warped(double phase) const { return phase + warp_alpha_ * std::sin(kTwoPi * phase) / kTwoPi; }
-  /// Nominal toe-off phase (cycles after heel strike).
+  /// The warped phase at which the cycle's curves are evaluated: a monotone C1 map (cubic Hermite pieces, slopes the
+  /// harmonic means of the neighbouring secants, Fritsch and Carlson 1980) that keeps both heel strikes (0, 1/2) and
+  /// takes the requested contralateral toe off (toeOffPhase() - 1/2) and toe off to the cycle's. Its deviation from
+  /// the identity repeats every half cycle, so the two legs (half a cycle apart) stay in the cycle's phase relation
+  /// with each other: double support is stretched (slow walking) or shortened for both legs alike, and the loop
+  /// between the feet closes as in the measured walk.
+  double warped(double phase) const {
+    const double half = 0.5 * std::floor(2.0 * phase);
+    const double x = phase - half;  // [0, 1/2)
+    const bool first = x < warp_knot_;
+    const double x0 = first ? 0.0 : warp_knot_, x1 = first ? warp_knot_ : 0.5;
+    const double y0 = first ? 0.0 : warp_value_, y1 = first ? warp_value_ : 0.5;
+    const double h = x1 - x0, u = (x - x0) / h, u2 = u * u, u3 = u2 * u;
+    return half + (2.0 * u3 - 3.0 * u2 + 1.0) * y0 + (u3 - 2.0 * u2 + u) * h * warp_slope_ +
+           (-2.0 * u3 + 3.0 * u2) * y1 + (u3 - u2) * h * warp_slope_;
+  }
+  /// The requested stance fraction (clamped to 0.57-0.72).
   double stanceFraction() const { return std::clamp(parameters_.stance_fraction, 0.57, 0.72); }
+  /// Toe-off phase, cycles after the nominal heel strike: the foot lands kContactPhase after it and stands for the
+  /// stance fraction.
+  double toeOffPhase() const { return stanceFraction() + kContactPhase; }
 
   /// Fills q (model.numCoordinates()) at time t; pelvis translations are set to 0. `with_neck` adds the head
   /// stabilisation (not needed to place the feet).
@@ -340,19 +397,20 @@ class GaitPattern {
       q[leg.hip_flexion] = hip + knobs_.hip_flexion_correction[side].evaluate(own_phase);
       q[leg.hip_adduction] = adduction + knobs_.hip_adduction_correction[side].evaluate(own_phase);
       q[leg.hip_rotation] = hip_rotation_->evaluate(basis) + knobs_.hip_rotation_correction[side].evaluate(own_phase);
-      const double landing = knobs_.landing[side] * detail::phaseWindow(detail::fractional(own_phase), 0.40, 0.60, 0.05);
+      const double landing = knobs_.landing[side] * landingProfile(detail::fractional(own_phase), toeOffPhase());
       q[leg.knee] = std::max(0.0, knee + landing + knobs_.knee_correction[side].evaluate(own_phase));
       q[leg.ankle] = ankle + 0.5 * landing + knobs_.ankle_correction[side].evaluate(own_phase);
       q[leg.subtalar] = subtalarCurve().evaluate(basis);
-      q[leg.mtp] = 0.0;
+      q[leg.mtp] = -std::max({0.0, knobs_.toe_extension[side].evaluate(own_phase),
+                              swingToeExtension(psi - std::floor(psi), cycle_.toe_off_phase)});
       for (int j = 0; j < 5; ++j) {
         const FourierCurve& f = *arm_[j];
         const double gain = (j == 0 ? A : 1.0) * arm_swing_;
         q[leg.arm[j]] = f.mean + gain * (f.evaluate(basis) - f.mean);
       }
     }
-    // Axial: pelvis and lumbar on the right phase (unwarped: their events are both heel strikes).
-    const double phi = phase(Side::Right, t);
+    // Axial: pelvis and lumbar on the right phase, warped as the legs.
+    const double phi = warped(phase(Side::Right, t));
     const FourierBasis axial_basis(phi, 8);
     double trunk_deviation[3] = {0.0, 0.0, 0.0};  // about the tilt, list and rotation axes
     for (std::size_t i = 0; i < axial_.size(); ++i) {
@@ -390,7 +448,7 @@ class GaitPattern {
   PatternKnobs knobs_;
   int num_coordinates_ = 0;
   double period_ = 1.0;
-  double warp_alpha_ = 0.0;
+  double warp_knot_ = 0.12, warp_value_ = 0.12, warp_slope_ = 1.0;
   std::array<Leg, 2> legs_;
   std::vector<int> axial_;
   std::array<int, 3> neck_ = {-1, -1, -1};
@@ -402,12 +460,26 @@ class GaitPattern {
   double arm_swing_ = 1.0;
 };
 
-/// The two contact points of each foot on the calcaneus body: the heel (under the calcaneus origin) and the ball of
-/// the foot (under the metatarsophalangeal joint, the toes' origin), both on the floor in the model's default pose.
-/// Offsets in the calcaneus frame before scaling.
+/// Length (m, before scaling) from the metatarsophalangeal joint (the toes' origin) to the toe-tip contact point,
+/// along the toes' long axis: under the pad of the hallux, which the BODY_25 / Halpe BigToe keypoint of this model
+/// (0.065 m ahead of the joint) sits over.
+inline constexpr double kToeTipLength = 0.06;
+
+/// The three contact points of each foot, all on the floor in the model's default pose: the heel (under the
+/// calcaneus origin) and the ball of the foot (under the metatarsophalangeal joint, the toes' origin) on the
+/// calcaneus, and the toe tip (kToeTipLength ahead of the joint) on the toes. Offsets in their body's frame before
+/// scaling.
 struct FootGeometry {
+  static constexpr int kHeel = 0, kBall = 1, kTip = 2, kPoints = 3;
   std::array<int, 2> calcn = {-1, -1};
-  std::array<std::array<Eigen::Vector3d, 2>, 2> offset;  ///< [side][0 heel, 1 toe]
+  std::array<int, 2> toes = {-1, -1};
+  std::array<std::array<Eigen::Vector3d, kPoints>, 2> offset;  ///< [side][heel, ball, tip]
+  std::array<int, 2> mtp = {-1, -1};  ///< the mtp_angle coordinates
+  /// Turn of the toes' long axis about the foot's transverse axis per radian of mtp_angle (the joint axis is
+  /// oblique: 0.81 in the Rajagopal model).
+  std::array<double, 2> toe_pitch_per_radian = {1.0, 1.0};
+  /// Largest toe extension (rad): 95 % of mtp_angle's range in that sense.
+  std::array<double, 2> max_toe_extension = {0.5, 0.5};
 
   explicit FootGeometry(const kinematics::Model<double>& model) {
     kinematics::Data<double> data(model);
@@ -416,18 +488,48 @@ struct FootGeometry {
     for (int side = 0; side < 2; ++side) {
       const std::string suffix = side == 0 ? "_r" : "_l";
       calcn[side] = model.findBody("calcn" + suffix);
-      const int toes = model.findBody("toes" + suffix);
-      check(calcn[side] >= 0 && toes >= 0, "FootGeometry", "the model has no calcn", suffix, " or toes", suffix, " body");
-      const auto& pose = data.world_from_body[calcn[side]];
-      Eigen::Vector3d heel = pose.t, toe = data.world_from_body[toes].t;
-      heel.z() = 0.0;
-      toe.z() = 0.0;
+      toes[side] = model.findBody("toes" + suffix);
+      check(calcn[side] >= 0 && toes[side] >= 0, "FootGeometry", "the model has no calcn", suffix, " or toes", suffix,
+            " body");
+      const auto& heel_pose = data.world_from_body[calcn[side]];
+      const auto& toes_pose = data.world_from_body[toes[side]];
+      Eigen::Vector3d heel = heel_pose.t, ball = toes_pose.t, tip = toes_pose.t + kToeTipLength * toes_pose.R.col(0);
       // The default pose stands on the floor z = 0 (pelvis_ty default): the lowest sole point.
-      offset[side][0] = pose.R.transpose() * (heel - pose.t);
-      offset[side][1] = pose.R.transpose() * (toe - pose.t);
+      heel.z() = ball.z() = tip.z() = 0.0;
+      offset[side][kHeel] = heel_pose.R.transpose() * (heel - heel_pose.t);
+      offset[side][kBall] = heel_pose.R.transpose() * (ball - heel_pose.t);
+      offset[side][kTip] = toes_pose.R.transpose() * (tip - toes_pose.t);
+      mtp[side] = model.findCoordinate("mtp_angle" + suffix);
+      const kinematics::Joint<double>& joint = model.joint(toes[side]);
+      check(mtp[side] >= 0 && joint.type == kinematics::JointType::Revolute && joint.coordinate == mtp[side],
+            "FootGeometry", "expected toes", suffix, " on a revolute joint driven by mtp_angle", suffix);
+      toe_pitch_per_radian[side] = std::max(0.1, std::abs((joint.parent_from_joint.R * joint.axis).z()));
+      const double lower = model.coordinate(mtp[side]).lower;
+      max_toe_extension[side] = std::isfinite(lower) && lower < 0.0 ? -0.95 * lower : 0.5;
     }
   }
+  int body(int side, int point) const { return point == kTip ? toes[side] : calcn[side]; }
+  /// The contact points (world frame) after forwardKinematics() filled `data`.
+  std::array<std::array<Eigen::Vector3d, kPoints>, 2> points(const kinematics::Data<double>& data) const {
+    std::array<std::array<Eigen::Vector3d, kPoints>, 2> c;
+    for (int side = 0; side < 2; ++side) {
+      for (int k = 0; k < kPoints; ++k) {
+        const int b = body(side, k);
+        c[side][k] = data.world_from_body[b].R * offset[side][k].cwiseProduct(data.body_scale[b]) + data.world_from_body[b].t;
+      }
+    }
+    return c;
+  }
 };
+/// [side][heel, ball, tip] contact points, world frame.
+using FootPoints = std::array<std::array<Eigen::Vector3d, FootGeometry::kPoints>, 2>;
+/// The lowest of a foot's contact points (index).
+inline int lowestPoint(const std::array<Eigen::Vector3d, FootGeometry::kPoints>& c) {
+  int best = 0;
+  for (int k = 1; k < FootGeometry::kPoints; ++k)
+    if (c[k].z() < c[best].z()) best = k;
+  return best;
+}
 
 /// The heading (yaw about +Z, rad) of each foot's calcaneus long axis at time t, for the pattern's angles.
 inline std::array<double, 2> footYaw(const kinematics::Model<double>& model, kinematics::Data<double>& data,
@@ -460,7 +562,7 @@ inline std::array<PhaseTable, 2> stanceYawCorrection(const kinematics::Model<dou
   for (int round = 0; round < 2; ++round) {
     knobs.hip_rotation_correction = correction;
     const GaitPattern pattern(model, cycle, parameters, config, knobs);
-    const double T = pattern.period(), stance = pattern.stanceFraction();
+    const double T = pattern.period(), stance = pattern.toeOffPhase();
     PatternKnobs nudged = knobs;
     constexpr double kNudge = 0.01;
     for (int side = 0; side < 2; ++side) {
@@ -493,6 +595,63 @@ inline std::array<PhaseTable, 2> stanceYawCorrection(const kinematics::Model<dou
   return correction;
 }
 
+/// Early swing (cycles after toe off) over which the swing foot is kept kLiftOffMargin (m) above the floor.
+inline constexpr double kLiftOffWindow = 0.12, kLiftOffMargin = 0.002;
+
+/// Heel-rise angle (rad) of a foot after forwardKinematics(): the pitch of its calcaneus long axis below the
+/// horizontal (0 standing in the default pose, > 0 with the heel up).
+inline double heelRise(const kinematics::Data<double>& data, int calcn) {
+  return -std::asin(std::clamp(data.world_from_body[calcn].R(2, 0), -1.0, 1.0));
+}
+
+/// Largest toe extension in stance (rad of mtp_angle; 15 deg of toe pitch with the Rajagopal model's oblique axis).
+inline constexpr double kMaxStanceToeExtension = 18.0 * kTwoPi / 360.0;
+/// Time after toe off (cycles) over which the toes are kept flat, then the extension is faded out.
+inline constexpr double kToeExtensionHold = 0.08, kToeExtensionFade = 0.10;
+
+/// The toe extension (rad) that keeps the toes flat on the floor for a heel rise `heel_rise` (rad) at `phase`
+/// (toe off at `toe_off`): heel rise / the joint's toe pitch per radian, at most kMaxStanceToeExtension in stance,
+/// rising to the joint's range over the first 0.03 cycles after toe off, and faded out after kToeExtensionHold.
+inline double flatToeExtension(const FootGeometry& feet, int side, double heel_rise, double phase, double toe_off) {
+  const double after = phase - toe_off;
+  const double cap = kMaxStanceToeExtension +
+                     (feet.max_toe_extension[side] - kMaxStanceToeExtension) * smoothstep(after / 0.03);
+  const double fade = 1.0 - smoothstep((after - kToeExtensionHold) / kToeExtensionFade);
+  return std::clamp(heel_rise / feet.toe_pitch_per_radian[side], 0.0, std::max(cap, 0.0)) * fade;
+}
+
+/// The toe extension over late stance and early swing that keeps the toes flat on the floor while the heel rises
+/// (the foot rolls over the metatarsal heads, the ball contact point, with the metatarsophalangeal joints
+/// extending), up to kMaxStanceToeExtension in stance, beyond which the foot rolls on over the toe tip; after toe
+/// off the toes stay flat while the foot lifts off (flatToeExtension()), then the swing profile swingToeExtension()
+/// takes over. By each side's phase from 0.2 cycles (256 samples); the double-support correction refines it from
+/// the contralateral heel strike on. A rigid foot rolling over the ball instead would push the toes into the floor
+/// (2-4 cm at toe off), one rolling over the toe tip from heel off would lift the pelvis in late stance.
+inline std::array<PhaseTable, 2> stanceToeExtension(const kinematics::Model<double>& model, const FootGeometry& feet,
+                                                    const double* group_scales, const GaitCycle& cycle,
+                                                    const GaitParameters& parameters, const GaitConfig& config,
+                                                    PatternKnobs knobs) {
+  constexpr int kSamples = 256;
+  for (int side = 0; side < 2; ++side) knobs.toe_extension[side].values.clear();
+  const GaitPattern pattern(model, cycle, parameters, config, knobs);
+  const double T = pattern.period(), toe_off = pattern.toeOffPhase();
+  kinematics::Data<double> data(model);
+  Eigen::VectorXd q(model.numCoordinates());
+  std::array<PhaseTable, 2> extension;
+  for (int side = 0; side < 2; ++side) {
+    std::vector<double>& values = extension[side].values;
+    values.assign(kSamples, 0.0);
+    for (int k = 0; k < kSamples; ++k) {
+      const double phase = static_cast<double>(k) / kSamples;
+      if (phase < 0.2 || phase > toe_off + kToeExtensionHold + kToeExtensionFade) continue;
+      pattern.coordinates((phase + (side == 1 ? 0.5 : 0.0)) * T, q.data(), false);
+      kinematics::forwardKinematics(model, data, q.data(), group_scales);
+      values[k] = flatToeExtension(feet, side, heelRise(data, feet.calcn[side]), phase, toe_off);
+    }
+  }
+  return extension;
+}
+
 /// The trailing-leg correction that keeps both feet planted in double support. With the leading foot planted, the
 /// trailing foot's planted point moves by how far the measured angles (from another body, with a rigid foot) fail
 /// to close the loop between the two feet: a few cm forward over pre-swing. Over each side's pre-swing (by its
@@ -515,16 +674,10 @@ inline void doubleSupportCorrection(const kinematics::Model<double>& model, cons
     knobs.hip_adduction_correction[side].values.assign(kSamples, 0.0);
   }
   const GaitPattern nominal(model, cycle, parameters, config, knobs);
-  const double T = nominal.period(), toe_off = nominal.stanceFraction(), fade = 0.10;
+  const double T = nominal.period(), toe_off = nominal.toeOffPhase(), hold = 0.08, fade = 0.12;
   auto contacts = [&](const double* coordinates) {
     kinematics::forwardKinematics(model, data, coordinates, group_scales);
-    std::array<std::array<Eigen::Vector3d, 2>, 2> c;
-    for (int side = 0; side < 2; ++side) {
-      const auto& pose = data.world_from_body[feet.calcn[side]];
-      const Eigen::Vector3d& scale = data.body_scale[feet.calcn[side]];
-      for (int i = 0; i < 2; ++i) c[side][i] = pose.R * feet.offset[side][i].cwiseProduct(scale) + pose.t;
-    }
-    return c;
+    return feet.points(data);
   };
   for (int side = 0; side < 2; ++side) {
     const int other = 1 - side;
@@ -534,13 +687,23 @@ inline void doubleSupportCorrection(const kinematics::Model<double>& model, cons
     const std::string suffix = side == 0 ? "_r" : "_l";
     const int joints[4] = {model.findCoordinate("hip_flexion" + suffix), model.findCoordinate("knee_angle" + suffix),
                            model.findCoordinate("ankle_angle" + suffix), model.findCoordinate("hip_adduction" + suffix)};
-    // Contact points at the contralateral strike: the leading foot's lower point (where it lands), the trailing
-    // foot's ball (it rolls over the ball in pre-swing).
+    // Contact points at the contralateral strike: the leading foot's lowest point (where it lands), the trailing
+    // foot's lower forefoot point (it rolls over the ball, then the toe tip, in pre-swing). When either foot rolls
+    // onto another point, as the walker plants it, the new pair is kept where it is (on the floor).
     nominal.coordinates((a + offset) * T, q.data(), false);
     const auto c0 = contacts(q.data());
-    const int lead = c0[other][0].z() <= c0[other][1].z() ? 0 : 1;
-    const int trail = 1;
-    const Eigen::Vector3d target = c0[side][trail] - c0[other][lead];
+    int lead = lowestPoint(c0[other]);
+    auto forefoot = [](const std::array<Eigen::Vector3d, FootGeometry::kPoints>& c) {
+      return c[FootGeometry::kBall].z() <= c[FootGeometry::kTip].z() ? FootGeometry::kBall : FootGeometry::kTip;
+    };
+    int trail = forefoot(c0[side]);
+    // Both points on the floor (as the walker plants them), the horizontal vector between them kept.
+    Eigen::Vector3d target = c0[side][trail] - c0[other][lead];
+    target.z() = 0.0;
+    // The toe extension follows the corrected heel rise (one sample behind; see stanceToeExtension()).
+    std::vector<double>& extension = knobs.toe_extension[side].values;
+    if (extension.size() != static_cast<std::size_t>(kSamples)) extension.assign(kSamples, 0.0);
+    double toe_extension = extension[std::min(kSamples - 1, static_cast<int>(a * kSamples))];
     Eigen::Vector4d delta = Eigen::Vector4d::Zero();  // hip flexion, knee, ankle, hip adduction
     std::array<std::vector<double>, 4> table;
     for (auto& t : table) t.assign(kSamples, 0.0);
@@ -549,6 +712,7 @@ inline void doubleSupportCorrection(const kinematics::Model<double>& model, cons
       const double phase = static_cast<double>(k) / kSamples;
       if (phase <= a || phase > toe_off) continue;
       nominal.coordinates((phase + offset) * T, q.data(), false);
+      q[feet.mtp[side]] = -toe_extension;
       const Eigen::VectorXd base = q;
       auto residual = [&](const Eigen::Vector4d& d) {
         for (int j = 0; j < 4; ++j) q[joints[j]] = base[joints[j]] + d[j];
@@ -571,13 +735,62 @@ inline void doubleSupportCorrection(const kinematics::Model<double>& model, cons
       }
       for (int j = 0; j < 4; ++j) table[j][k] = delta[j];
       last = k;
+      residual(delta);  // forward kinematics at the final delta: `data` holds its contact points
+      const auto c = feet.points(data);
+      toe_extension = extension[k] = flatToeExtension(feet, side, heelRise(data, feet.calcn[side]), phase, toe_off);
+      const int next_lead = lowestPoint(c[other]), next_trail = forefoot(c[side]);
+      if (next_lead != lead || next_trail != trail) {
+        lead = next_lead;
+        trail = next_trail;
+        target = c[side][trail] - c[other][lead];
+        target.z() = 0.0;
+      }
     }
     if (last < 0) continue;
-    for (int k = last + 1; k < kSamples; ++k) {  // fade out after toe off
+    // After toe off: held while the knee flexion of early swing lifts the foot (without it the toe tip would sink
+    // back into the floor), then faded out.
+    // Lift-off: where the swing foot's lowest point would still come within kLiftOffMargin of the floor (the stance
+    // foot's lowest point) in early swing, more knee flexion (the largest needed over early swing, in over the
+    // first 0.02 cycles after toe off, out over 0.08 cycles after the last sample that needs it).
+    double lift = 0.0, lift_until = toe_off;
+    for (int k = last + 1; k < kSamples; ++k) {
       const double phase = static_cast<double>(k) / kSamples;
-      if (phase > toe_off + fade) break;
-      const double w = 1.0 - smoothstep((phase - toe_off) / fade);
+      if (phase > toe_off + std::max(hold + fade, kToeExtensionHold + kToeExtensionFade)) break;
+      const double w = 1.0 - smoothstep((phase - toe_off - hold) / fade);
       for (int j = 0; j < 4; ++j) table[j][k] = w * table[j][last];
+      nominal.coordinates((phase + offset) * T, q.data(), false);
+      for (int j = 0; j < 4; ++j) q[joints[j]] += table[j][k];
+      kinematics::forwardKinematics(model, data, q.data(), group_scales);
+      extension[k] = flatToeExtension(feet, side, heelRise(data, feet.calcn[side]), phase, toe_off);
+      if (phase > toe_off + kLiftOffWindow) continue;
+      q[feet.mtp[side]] = -std::max(extension[k], swingToeExtension(fractional(nominal.warped(phase)),
+                                                                    cycle.toe_off_phase));
+      auto height = [&](double knee) {
+        const double saved = q[joints[1]];
+        q[joints[1]] += knee;
+        const auto c = contacts(q.data());
+        q[joints[1]] = saved;
+        return c[side][lowestPoint(c[side])].z() - c[other][lowestPoint(c[other])].z() - kLiftOffMargin;
+      };
+      double knee = 0.0, h = height(knee);
+      for (int iteration = 0; iteration < 4 && h < 0.0; ++iteration) {
+        constexpr double kStep = 1e-3;
+        const double slope = (height(knee + kStep) - h) / kStep;
+        if (!(slope > 1e-3)) break;
+        knee = std::min(0.5, knee - h / slope);
+        h = height(knee);
+      }
+      if (knee > 0.0) {
+        lift = std::max(lift, knee);
+        lift_until = phase;
+      }
+    }
+    if (lift > 0.0) {
+      for (int k = last + 1; k < kSamples; ++k) {
+        const double phase = static_cast<double>(k) / kSamples;
+        if (phase > lift_until + 0.08) break;
+        table[1][k] += lift * smoothstep((phase - toe_off) / 0.02) * (1.0 - smoothstep((phase - lift_until) / 0.08));
+      }
     }
     knobs.hip_flexion_correction[side].values = table[0];
     knobs.knee_correction[side].values = table[1];
@@ -586,23 +799,30 @@ inline void doubleSupportCorrection(const kinematics::Model<double>& model, cons
   }
 }
 
+/// Height (m) above the floor of a swing foot at its planned heel strike above which the strike counts as forced.
+inline constexpr double kForcedStrikeHeight = 0.005;
+/// Depth (m) below the floor a swing foot must reach to land before its planned heel strike: one that only grazes
+/// the floor before it (the vertical closure of generateWalk() brings its lowest point to the floor) lands then.
+inline constexpr double kEarlyContactDepth = 0.002;
+
 /// Places the pelvis over time from the planted feet and finds the gait events. Each stance foot is planted at one
 /// contact point at a time (the lower of heel and ball, which gives a heel-to-toe roll); while one foot stands the
 /// pelvis translation is exactly the one that keeps its contact point where it landed; in double support the
-/// placement passes from the trailing to the leading foot. Heel strike is the moment the swing foot's lower contact
-/// point reaches the floor, toe off the stance fraction of the nominal cycle.
+/// placement passes from the trailing to the leading foot. Heel strike is planned kContactPhase after the nominal
+/// one (a foot still above the floor then is put on it; one that goes kEarlyContactDepth below the floor before
+/// lands then), toe off a stance fraction after the planned strike.
 class Walker {
  public:
   struct Contact {
     double start = 0.0;
-    int point = 0;  ///< 0 heel, 1 toe
+    int point = 0;  ///< FootGeometry::kHeel, kBall or kTip
     Eigen::Vector3d world = Eigen::Vector3d::Zero();
   };
   struct Stance {
     double heel_strike = 0.0;
     double toe_off = std::numeric_limits<double>::infinity();
     std::vector<Contact> contacts;
-    bool forced = false;  ///< the swing foot did not reach the floor by its latest heel-strike time
+    bool forced = false;  ///< the swing foot was more than kForcedStrikeHeight above the floor at its planned strike
   };
 
   Walker(const kinematics::Model<double>& model, const FootGeometry& feet, const double* group_scales,
@@ -613,17 +833,12 @@ class Walker {
   const GaitPattern& pattern() const { return pattern_; }
   const std::vector<Stance>& stances(Side side) const { return stances_[static_cast<int>(side)]; }
 
-  /// Contact points [side][heel, toe] at time t with the pelvis translation 0 (world = this + pelvis translation).
-  std::array<std::array<Eigen::Vector3d, 2>, 2> contactPoints(double t) const {
+  /// Contact points [side][heel, ball, tip] at time t with the pelvis translation 0 (world = this + pelvis
+  /// translation).
+  FootPoints contactPoints(double t) const {
     pattern_.coordinates(t, q_.data(), false);
     kinematics::forwardKinematics(model_, data_, q_.data(), group_scales_);
-    std::array<std::array<Eigen::Vector3d, 2>, 2> c;
-    for (int side = 0; side < 2; ++side) {
-      const int b = feet_.calcn[side];
-      const auto& pose = data_.world_from_body[b];
-      for (int k = 0; k < 2; ++k) c[side][k] = pose.R * feet_.offset[side][k].cwiseProduct(data_.body_scale[b]) + pose.t;
-    }
-    return c;
+    return feet_.points(data_);
   }
 
   /// The world pelvis translation at t (after simulate() covered t).
@@ -643,17 +858,17 @@ class Walker {
       const auto c = contactPoints(t_begin);
       Stance right;
       right.heel_strike = 0.0;
-      right.toe_off = pattern_.stanceFraction() * T;
+      right.toe_off = pattern_.toeOffPhase() * T;
       Contact contact;
       contact.start = t_begin;
-      contact.point = c[0][0].z() <= c[0][1].z() ? 0 : 1;
+      contact.point = lowestPoint(c[0]);
       contact.world = c[0][contact.point];
       contact.world.z() = 0.0;
       right.contacts.push_back(contact);
       stances_[0].push_back(right);
       in_stance_[0] = true;
       in_stance_[1] = false;
-      last_toe_off_[1] = (pattern_.stanceFraction() - 0.5) * T;
+      last_toe_off_[1] = (pattern_.toeOffPhase() - 0.5) * T;
     }
     double t = t_begin;
     while (t < t_end) {
@@ -670,17 +885,20 @@ class Walker {
           event_side = side;
         }
       }
-      // Forced heel strike when the swing foot has not reached the floor late in its window.
+      // The planned heel strike, kContactPhase after the nominal one, of a swing foot that has not reached the floor
+      // before (the vertical closure of generateWalk() puts it on the floor then).
       for (int side = 0; side < 2; ++side) {
         if (in_stance_[side]) continue;
-        const double latest = nominalHeelStrike(static_cast<Side>(side), last_toe_off_[side] + 0.2 * T) + 0.1 * T;
-        if (latest > t && latest <= t_next && latest < event_time) {
-          event_time = latest;
+        const double planned =
+            nominalHeelStrike(static_cast<Side>(side), last_toe_off_[side] + 0.2 * T) + kContactPhase * T;
+        if (planned > t && planned <= t_next && planned < event_time) {
+          event_time = planned;
           event_kind = 3;
           event_side = side;
         }
       }
-      // Crossings: the swing foot's lower point reaching the floor; a stance foot's other point going below.
+      // Crossings: the swing foot's lowest point reaching the floor; another point of a stance foot going below its
+      // planted one.
       auto crossings = [&](double time) {
         const auto c = contactPoints(time);
         const Eigen::Vector3d p = placement(time, c);
@@ -688,11 +906,13 @@ class Walker {
         for (int side = 0; side < 2; ++side) {
           if (in_stance_[side]) {
             const int anchor = stances_[side].back().contacts.back().point;
-            f[side] = c[side][1 - anchor].z() - c[side][anchor].z();  // < 0: roll onto the other point
+            f[side] = c[side][lowestPoint(c[side])].z() - c[side][anchor].z();  // < 0: roll onto the lowest point
             f[2 + side] = 1.0;
           } else {
             f[side] = 1.0;
-            f[2 + side] = heelStrikeAllowed(side, time) ? std::min(c[side][0].z(), c[side][1].z()) + p.z() : 1.0;
+            f[2 + side] = heelStrikeAllowed(side, time)
+                              ? c[side][lowestPoint(c[side])].z() + p.z() + kEarlyContactDepth
+                              : 1.0;
           }
         }
         return f;
@@ -721,7 +941,7 @@ class Walker {
   }
 
   /// The pelvis translation for contact points `c` at time t from the stance timeline.
-  Eigen::Vector3d placement(double t, const std::array<std::array<Eigen::Vector3d, 2>, 2>& c) const {
+  Eigen::Vector3d placement(double t, const FootPoints& c) const {
     const Stance* active[2] = {nullptr, nullptr};
     for (int side = 0; side < 2; ++side) active[side] = activeStance(side, t);
     Eigen::Vector3d p[2];
@@ -791,22 +1011,23 @@ class Walker {
       stances_[side].back().toe_off = t;
       in_stance_[side] = false;
       last_toe_off_[side] = t;
-    } else if (kind == 1) {  // roll onto the other contact point, where it is now
+    } else if (kind == 1) {  // roll onto the lowest contact point, where it is now
       Stance& stance = stances_[side].back();
       Contact contact;
       contact.start = t;
-      contact.point = 1 - stance.contacts.back().point;
+      contact.point = lowestPoint(c[side]);
       contact.world = c[side][contact.point] + p;
       stance.contacts.push_back(contact);
-    } else {  // heel strike (2: reached the floor, 3: forced)
+    } else {  // heel strike (2: reached the floor, 3: planned)
       Stance stance;
       stance.heel_strike = t;
-      stance.forced = kind == 3;
-      const double nominal = nominalHeelStrike(static_cast<Side>(side), last_toe_off_[side] + 0.2 * T);
-      stance.toe_off = nominal + pattern_.stanceFraction() * T;
+      stance.forced = kind == 3 && c[side][lowestPoint(c[side])].z() + p.z() > kForcedStrikeHeight;
+      // The stance lasts the requested fraction of the cycle from the contact, also when the foot reached the floor
+      // a little before its planned strike.
+      stance.toe_off = t + pattern_.stanceFraction() * T;
       Contact contact;
       contact.start = t;
-      contact.point = c[side][0].z() <= c[side][1].z() ? 0 : 1;
+      contact.point = lowestPoint(c[side]);
       contact.world = c[side][contact.point] + p;
       contact.world.z() = 0.0;
       stance.contacts.push_back(contact);
@@ -914,8 +1135,9 @@ inline StepSummary summarizeSteps(const std::vector<Footfall>& footfalls, double
   return s;
 }
 
-/// Minimum height of the swing foot's contact points over the middle of each swing (20-65 % of it, where the
-/// minimum toe clearance of walking lies; later the foot comes down to land), m, per side, t >= t_from.
+/// Minimum height of the swing foot's contact points (the toe tip, mostly) over the middle of each swing (30-70 % of
+/// it, where the minimum toe clearance of walking lies: before it the toe lifts off and rises to a first maximum,
+/// after it the foot comes down to land), m, per side, t >= t_from.
 inline std::array<double, 2> swingClearance(const Walker& walker, double t_from) {
   std::array<double, 2> clearance = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
   for (int side = 0; side < 2; ++side) {
@@ -924,10 +1146,10 @@ inline std::array<double, 2> swingClearance(const Walker& walker, double t_from)
       const double a = list[i].toe_off, b = list[i + 1].heel_strike;
       if (!std::isfinite(a) || a < t_from) continue;
       for (int k = 1; k < 24; ++k) {
-        const double t = a + (b - a) * (0.2 + 0.45 * k / 24.0);
+        const double t = a + (b - a) * (0.3 + 0.4 * k / 24.0);
         const auto c = walker.contactPoints(t);
         const Eigen::Vector3d p = walker.placement(t, c);
-        clearance[side] = std::min({clearance[side], c[side][0].z() + p.z(), c[side][1].z() + p.z()});
+        clearance[side] = std::min(clearance[side], c[side][lowestPoint(c[side])].z() + p.z());
       }
     }
   }
@@ -951,20 +1173,15 @@ inline Eigen::Vector3d pelvisAnglesYUp(const Eigen::Matrix3d& R) {
 }  // namespace detail
 
 /// The floor contact points of the feet that the walk plants (see detail::FootGeometry): heel (under the calcaneus
-/// origin) and ball (under the metatarsophalangeal joint) of each foot, world frame (m), for coordinates q.
+/// origin), ball (under the metatarsophalangeal joint) and toe tip of each foot, world frame (m), for coordinates q.
 class FootContacts {
  public:
   explicit FootContacts(const kinematics::Model<double>& model) : model_(model), feet_(model), data_(model) {}
-  /// [side][0 heel, 1 ball] for coordinates q (model.numCoordinates()) and group scales (nullptr: unscaled).
-  std::array<std::array<Eigen::Vector3d, 2>, 2> operator()(const double* q, const double* group_scales = nullptr) {
+  /// [side][0 heel, 1 ball, 2 toe tip] for coordinates q (model.numCoordinates()) and group scales (nullptr:
+  /// unscaled).
+  detail::FootPoints operator()(const double* q, const double* group_scales = nullptr) {
     kinematics::forwardKinematics(model_, data_, q, group_scales);
-    std::array<std::array<Eigen::Vector3d, 2>, 2> c;
-    for (int side = 0; side < 2; ++side) {
-      const int b = feet_.calcn[side];
-      const auto& pose = data_.world_from_body[b];
-      for (int k = 0; k < 2; ++k) c[side][k] = pose.R * feet_.offset[side][k].cwiseProduct(data_.body_scale[b]) + pose.t;
-    }
-    return c;
+    return feet_.points(data_);
   }
 
  private:
@@ -1011,14 +1228,18 @@ inline GaitParameters resolveGaitParameters(const GaitConfig& config, double sta
 
 /// Generates a walk of `duration` s sampled at `fps` along `path` for the model scaled by `group_scales`
 /// (3 x model.numScaleGroups(), nullptr for unscaled) of a subject of `stature` m. The pattern's amplitude, a hip
-/// abduction offset and a hip flexion asymmetry are solved (Newton) so that the steady-state stride length, step
-/// width and the two step lengths (equal, or as asymmetric_steps asks) match the parameters; a swing foot that
-/// would come down late (small steps) lands in time by less heel rise of the stance foot; swing clearance below
-/// config.min_toe_clearance is raised by swing-phase hip abduction (circumduction). Two corrections keep planted
-/// feet planted: a constant heading of the stance foot (hip rotation) and the closure of the loop between the feet
-/// in double support (trailing leg); the pelvis translation follows from the planted contact points. The walk is in
-/// steady state from t = 0 (the pelvis at path.start then), heading along the path. Throws mmc::Error for
-/// impossible parameters.
+/// abduction offset and a hip flexion asymmetry are solved (Newton, then Broyden updates) so that the steady-state
+/// stride length, step width and the two step lengths (equal, or as asymmetric_steps asks) match the parameters;
+/// each swing foot is brought down onto the floor at its planned strike, kContactPhase after Zeni's (more knee
+/// flexion of the stance leg in late single support, and a constant pelvic list for a leg-length difference); each
+/// stance lasts the requested stance fraction from its contact, and the cycle's phase is warped so that the
+/// requested toe off falls on the cycle's (Zeni's) toe off; swing clearance below config.min_toe_clearance is
+/// raised by swing-phase hip abduction (circumduction). Two corrections keep planted feet planted: a constant
+/// heading of the stance foot (hip rotation) and the closure of the loop between the feet in double support
+/// (trailing leg); the toes extend over the ball in late stance; the pelvis translation follows from the planted
+/// contact points. The walk is in steady state from t = 0 (the pelvis at path.start then), heading along the path.
+/// Throws mmc::Error for impossible parameters, and, naming the gait knobs, when the solved walk's steps or width
+/// miss the request by more than kMaxStepError.
 inline Walk generateWalk(const kinematics::Model<double>& model, const double* group_scales, double stature,
                          const GaitConfig& config, const WalkPath& path, double duration, double fps,
                          const GaitCycle& cycle = measuredGaitCycle()) {
@@ -1045,6 +1266,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   // without it (it cannot move that strike: it acts only after it, and fades out long before that foot lands again).
   auto withYawCorrection = [&](detail::PatternKnobs k) {
     k.hip_rotation_correction = detail::stanceYawCorrection(model, feet, group_scales, cycle, parameters, config, k);
+    k.toe_extension = detail::stanceToeExtension(model, feet, group_scales, cycle, parameters, config, k);
     const detail::GaitPattern pattern(model, cycle, parameters, config, k);
     detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
     walker.simulate(2.3 * T);
@@ -1069,12 +1291,89 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     m.clearance = clearance ? detail::swingClearance(walker, 1.0 * T) : std::array<double, 2>{0.0, 0.0};
     return m;
   };
+  // Vertical closure, from forward kinematics alone (the pelvis cancels): gap[side] is the lowest height of that
+  // side's swing foot (its lowest contact point) above the stance foot's lowest contact point over the 0.05 cycles
+  // up to kContactPhase after its nominal heel strike, where the walker puts it down (the stance foot rolling onto
+  // its toe tip can lift the pelvis just before: the swing foot would then touch early and rise again). Both gaps are brought to 0 by more knee flexion of the stance leg
+  // towards the end of single support (`landing`, lowering the pelvis: small steps hover; landingProfile()) and a
+  // constant pelvic obliquity (list towards the short leg, as people compensate, evening out a leg-length
+  // difference). Landing at the planned phase keeps the stance fraction, the knee angle at contact and the
+  // heel-strike time as the cycle has them (see kContactPhase), and the step lengths smooth in the knobs.
+  kinematics::Data<double> closure_data(model);
+  Eigen::VectorXd closure_q(model.numCoordinates());
+  // Height (m) of `side`'s swing foot above the stance foot at `phase` cycles after its nominal heel strike.
+  auto swingHeight = [&](const detail::GaitPattern& pattern, int side, double phase) {
+    pattern.coordinates((phase + (side == 1 ? 0.5 : 0.0)) * T, closure_q.data(), false);
+    kinematics::forwardKinematics(model, closure_data, closure_q.data(), group_scales);
+    const detail::FootPoints c = feet.points(closure_data);
+    return c[side][detail::lowestPoint(c[side])].z() - c[1 - side][detail::lowestPoint(c[1 - side])].z();
+  };
+  auto landingGap = [&](const detail::PatternKnobs& k) {
+    const detail::GaitPattern pattern(model, cycle, parameters, config, k);
+    Eigen::Vector2d gap;
+    for (int side = 0; side < 2; ++side) {
+      gap[side] = std::numeric_limits<double>::infinity();
+      for (int i = 0; i <= 20; ++i)
+        gap[side] = std::min(gap[side], swingHeight(pattern, side, detail::kContactPhase - 0.0025 * i));
+    }
+    return gap;
+  };
+  constexpr double kMaxLanding = 0.5, kMaxObliquity = 0.09;  // rad (29 deg of knee flexion; 5 deg of list)
+  auto closeVertically = [&](detail::PatternKnobs k) {
+    auto gapWith = [&](double landing, double obliquity) {
+      k.landing = {landing, landing};
+      k.obliquity = obliquity;
+      return landingGap(k);
+    };
+    double landing = std::clamp(k.landing[0], 0.0, kMaxLanding), obliquity = std::clamp(k.obliquity, -kMaxObliquity, kMaxObliquity);
+    Eigen::Vector2d gap = gapWith(landing, obliquity);
+    for (int iteration = 0; iteration < 10 && gap.cwiseAbs().maxCoeff() > 2e-5; ++iteration) {
+      constexpr double kLandingStep = 0.004, kObliquityStep = 0.002;
+      Eigen::Matrix2d J;
+      J.col(0) = (gapWith(landing + kLandingStep, obliquity) - gap) / kLandingStep;
+      J.col(1) = (gapWith(landing, obliquity + kObliquityStep) - gap) / kObliquityStep;
+      Eigen::Vector2d step = J.fullPivLu().solve(-gap);
+      if (!step.allFinite()) break;
+      if (landing + step[0] < 0.0) {
+        // Both feet land in time without it: no landing, and the obliquity evens out the two sides alone.
+        const double slope = J(0, 1) - J(1, 1);
+        step = Eigen::Vector2d(-landing, std::abs(slope) > 1e-9 ? -(gap[0] - gap[1] - (J(0, 0) - J(1, 0)) * landing) / slope : 0.0);
+      }
+      step[0] = std::clamp(step[0], -0.1, 0.1);
+      step[1] = std::clamp(step[1], -0.03, 0.03);
+      const double next_landing = std::clamp(landing + step[0], 0.0, kMaxLanding);
+      const double next_obliquity = std::clamp(obliquity + step[1], -kMaxObliquity, kMaxObliquity);
+      if (next_landing == landing && next_obliquity == obliquity) break;
+      landing = next_landing;
+      obliquity = next_obliquity;
+      gap = gapWith(landing, obliquity);
+    }
+    k.landing = {landing, landing};
+    k.obliquity = obliquity;
+    return k;
+  };
+
+  // The knobs with their corrections and vertical closure, which depend on each other (the landing changes the
+  // trailing leg in double support; the corrections change the feet's heights at the strike): closed, corrected,
+  // closed again and corrected again, so that the corrections fit the landing the walk has. (Closing once more
+  // after the last correction lands the swing foot exactly at its planned strike, but the double-support
+  // correction, fitted to the strike before that closure, then pushes the trailing toe tip 2 cm into the floor.)
+  auto prepare = [&](const detail::PatternKnobs& k) {
+    return withYawCorrection(closeVertically(withYawCorrection(closeVertically(k))));
+  };
+
   auto residual = [&](const Measured& m) {
     return Eigen::Vector3d(m.steps.stride - parameters.stride_length, m.steps.width - parameters.step_width,
                            (m.steps.step[0] - m.steps.step[1]) - target_difference);
   };
   // The step lengths are always solved for: a subject's small left/right differences in segment lengths would
-  // otherwise make a healthy walk's steps differ by a few per cent. Newton steps with a forward-difference Jacobian.
+  // otherwise make a healthy walk's steps differ by a few per cent. Every evaluation prepares the knobs afresh (the
+  // corrections and the vertical closure depend on the amplitude: with them frozen, the finite-difference Jacobian
+  // can have the wrong sign). Newton steps with a forward-difference Jacobian, then Broyden updates of it (Broyden
+  // 1965, the "good" update), limited in size and halved while they make the residual worse; the Jacobian is
+  // recomputed when a step fails. Converged when every residual is below kSolveTolerance; otherwise the walk is
+  // refused after the final check below.
+  constexpr double kSolveTolerance = 2e-4;  // m
   auto solve = [&]() {
     auto apply = [](detail::PatternKnobs k, const Eigen::Vector3d& dx) {
       k.amplitude = std::clamp(k.amplitude + dx[0], 0.25, 2.0);
@@ -1082,108 +1381,63 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
       k.flexion_asymmetry = std::clamp(k.flexion_asymmetry + dx[2], -0.5, 0.5);
       return k;
     };
-    for (int iteration = 0; iteration < 12; ++iteration) {
-      const detail::PatternKnobs base = withYawCorrection(knobs);
-      const Measured m = measure(base, false, false);
+    auto evaluate = [&](const detail::PatternKnobs& k) {
+      const Measured m = measure(prepare(k), false, false);
       check(m.steps.count > 0, where, "the generated walk has no strides (the gait pattern does not progress)");
-      const Eigen::Vector3d r = residual(m);
-      if (r.cwiseAbs().maxCoeff() < 2e-4) return;
-      Eigen::Matrix3d J;
-      const double steps[3] = {0.01, 0.005, 0.005};
-      for (int j = 0; j < 3; ++j) {
-        Eigen::Vector3d dx = Eigen::Vector3d::Zero();
-        dx[j] = steps[j];
-        J.col(j) = (residual(measure(apply(base, dx), false, false)) - r) / steps[j];
+      return residual(m);
+    };
+    Eigen::Vector3d r = evaluate(knobs);
+    Eigen::Matrix3d J;
+    bool have_jacobian = false, fresh = false;
+    for (int iteration = 0; iteration < 20 && r.cwiseAbs().maxCoeff() >= kSolveTolerance; ++iteration) {
+      fresh = !have_jacobian;
+      if (!have_jacobian) {
+        const double steps[3] = {0.01, 0.005, 0.005};
+        for (int j = 0; j < 3; ++j) {
+          Eigen::Vector3d dx = Eigen::Vector3d::Zero();
+          dx[j] = steps[j];
+          J.col(j) = (evaluate(apply(knobs, dx)) - r) / steps[j];
+        }
+        have_jacobian = true;
       }
-      // Newton step, halved while it makes the residual worse (the step lengths jump where a heel strike changes
-      // from landing to hovering).
       Eigen::Vector3d dx = J.colPivHouseholderQr().solve(-r);
-      for (int halving = 0; halving < 5; ++halving, dx *= 0.5) {
-        if (residual(measure(apply(base, dx), false, false)).norm() < r.norm()) break;
+      if (!dx.allFinite()) break;
+      // At most 0.15 of amplitude and 0.05 rad of abduction and flexion asymmetry per step.
+      dx /= std::max({std::abs(dx[0]) / 0.15, std::abs(dx[1]) / 0.05, std::abs(dx[2]) / 0.05, 1.0});
+      bool improved = false;
+      Eigen::Vector3d r_next;
+      for (int halving = 0; halving < 5 && !improved; ++halving) {
+        r_next = evaluate(apply(knobs, dx));
+        if (r_next.norm() < r.norm()) {
+          improved = true;
+        } else {
+          dx *= 0.5;
+        }
       }
+      if (!improved) {
+        if (fresh) break;
+        have_jacobian = false;  // a Broyden Jacobian that failed: a fresh one
+        continue;
+      }
+      J += (r_next - r - J * dx) * dx.transpose() / dx.squaredNorm();
       knobs = apply(knobs, dx);
+      r = r_next;
     }
   };
   solve();
-  // Vertical closure at heel strike, from forward kinematics alone: hover[side] is the lowest height of that side's
-  // swing foot above the stance foot's lower contact point from 0.1 cycles before to kLatestStrike after its nominal
-  // heel strike (> 0: it would not land in time). A leg-length difference makes one side hover and the other land
-  // early: a constant pelvic obliquity (list towards the short leg, as people compensate) evens them out (secant);
-  // what is left over on both sides (small steps) is taken by more knee flexion of the stance leg in late single
-  // support (`landing`, bisection) until both land with a millimetre to spare.
-  constexpr double kLatestStrike = 0.085;
-  auto hover = [&](const detail::PatternKnobs& k) {
-    const detail::GaitPattern pattern(model, cycle, parameters, config, k);
-    kinematics::Data<double> data(model);
-    Eigen::VectorXd q(model.numCoordinates());
-    std::array<double, 2> h = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
-    for (int side = 0; side < 2; ++side) {
-      for (int i = 0; i <= 24; ++i) {
-        const double phase = -0.10 + (0.10 + kLatestStrike) * i / 24.0;
-        pattern.coordinates((phase + (side == 1 ? 0.5 : 0.0)) * T, q.data(), false);
-        kinematics::forwardKinematics(model, data, q.data(), group_scales);
-        double z[2][2];
-        for (int foot = 0; foot < 2; ++foot) {
-          const auto& pose = data.world_from_body[feet.calcn[foot]];
-          for (int point = 0; point < 2; ++point)
-            z[foot][point] = (pose.R * feet.offset[foot][point].cwiseProduct(data.body_scale[feet.calcn[foot]]) + pose.t).z();
-        }
-        h[side] = std::min(h[side], std::min(z[side][0], z[side][1]) - std::min(z[1 - side][0], z[1 - side][1]));
-      }
-    }
-    return h;
-  };
-  {
-    // Obliquity: h_right - h_left is nearly linear in it.
-    double x0 = knobs.obliquity, x1 = x0 + 0.01;
-    auto difference = [&](double x) {
-      detail::PatternKnobs k = knobs;
-      k.obliquity = x;
-      const auto h = hover(k);
-      return h[0] - h[1];
-    };
-    double f0 = difference(x0), f1 = difference(x1);
-    for (int iteration = 0; iteration < 6 && std::abs(f1) > 2e-4 && f1 != f0; ++iteration) {
-      const double x2 = std::clamp(x1 - f1 * (x1 - x0) / (f1 - f0), -0.09, 0.09);  // within +-5 deg
-      x0 = x1;
-      f0 = f1;
-      x1 = x2;
-      f1 = difference(x1);
-    }
-    knobs.obliquity = x1;
-    const auto h = hover(knobs);
-    if (std::max(h[0], h[1]) > -1e-3) {
-      auto landsWith = [&](double l) {
-        detail::PatternKnobs k = knobs;
-        k.landing = {l, l};
-        const auto hh = hover(k);
-        return std::max(hh[0], hh[1]) <= -1e-3;
-      };
-      double lo = 0.0, hi = 0.05;
-      while (!landsWith(hi) && hi < 0.5) {
-        lo = hi;
-        hi = std::min(0.5, hi + 0.05);
-      }
-      for (int iteration = 0; iteration < 6; ++iteration) {
-        const double mid = 0.5 * (lo + hi);
-        (landsWith(mid) ? hi : lo) = mid;
-      }
-      knobs.landing = {hi, hi};
-    }
-    solve();
-  }
-  // Clearance: add circumduction on a side whose swing foot comes closer to the floor than asked, then re-solve.
-  for (int round = 0; round < 4; ++round) {
-    const Measured m = measure(knobs, true);
+  // Clearance: add circumduction on a side whose swing foot comes closer to the floor than asked (aiming 0.5 mm
+  // above, as the re-solve of the steps takes a little of it back), then re-solve.
+  for (int round = 0; round < 8; ++round) {
+    const detail::PatternKnobs closed = prepare(knobs);
+    const Measured m = measure(closed, true, false);
     bool changed = false;
     for (int side = 0; side < 2; ++side) {
       if (m.clearance[side] >= config.min_toe_clearance - 1e-4) continue;
       // Clearance grows monotonically with circumduction: bracket in steps of 0.1 rad, then bisect.
-      const detail::PatternKnobs base = withYawCorrection(knobs);
       auto clearanceWith = [&](double c) {
-        detail::PatternKnobs k = base;
+        detail::PatternKnobs k = closed;
         k.circumduction[side] = c;
-        return measure(k, true, false).clearance[side] - config.min_toe_clearance;
+        return measure(closeVertically(k), true, false).clearance[side] - config.min_toe_clearance - 5e-4;
       };
       double lo = knobs.circumduction[side], hi = lo;
       while (hi < 0.6) {
@@ -1203,7 +1457,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   }
 
   // The walk itself: simulated from a cycle and a half before t = 0 (steady state from the start).
-  knobs = withYawCorrection(knobs);
+  knobs = prepare(knobs);
   const detail::GaitPattern pattern(model, cycle, parameters, config, knobs);
   detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
   // The walk's t = 0 is two cycles and the start phase after the first nominal right heel strike (steady state).
@@ -1211,6 +1465,29 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   walker.simulate(warm_up + duration + 0.5 * T);
   std::vector<Footfall> local = detail::footfallsOf(walker);
   const detail::StepSummary steps = detail::summarizeSteps(local, warm_up * 0.5);
+  // A walk that missed its steps is an error, not a session: name the knobs so that the caller can say which.
+  {
+    const double step_right = 0.5 * (parameters.stride_length + target_difference);
+    const double step_left = 0.5 * (parameters.stride_length - target_difference);
+    const double miss = std::max({std::abs(steps.step[0] - step_right), std::abs(steps.step[1] - step_left),
+                                  std::abs(steps.width - parameters.step_width)});
+    if (!(steps.count > 0 && miss <= kMaxStepError)) {
+      auto number = [](double x) {
+        std::ostringstream out;
+        out << x;  // 6 significant digits
+        return out.str();
+      };
+      throw Error(where, str("the gait solve did not converge for [gait] speed = ", number(config.speed),
+                             ", cadence = ", number(config.cadence), ", stride_length = ", number(config.stride_length),
+                             ", step_width = ", number(config.step_width), ", stance_fraction = ",
+                             number(config.stance_fraction), ", impairment = ", toString(config.impairment),
+                             ", affected_side = ", toString(config.affected_side), ", severity = ",
+                             number(config.severity), " (subject stature ", number(stature), " m): steps ",
+                             number(steps.step[0]), " / ", number(steps.step[1]), " m (right / left) and width ",
+                             number(steps.width), " m for ", number(step_right), " / ", number(step_left), " and ",
+                             number(parameters.step_width), " m asked"));
+    }
+  }
   const std::array<double, 2> clearance = detail::swingClearance(walker, warm_up * 0.5);
 
   // Local -> world: turn the progression direction onto the path and put the pelvis at path.start at t = 0.

@@ -5,9 +5,12 @@
 // mmc::synth::fitGaitCycle with 8 harmonics, period 1.140 s (the lag minimising the mean squared difference of all
 // rotational coordinates over one lag, searched in 1 ms steps), right heel strike at t = 1.391 s (Zeni et al. 2008:
 // the maximum of the right heel marker `rhee` minus the pelvis origin along the walking direction, FK of
-// rajagopal_neck), speed 1.2534 m/s (least-squares slope of pelvis_tx), toe off at 62 % of the cycle (the right toes
-// origin starts to rise at t = 0.955 s). The test SynthGaitCycle.EmbeddedCoefficientsMatchTheMeasuredWalk refits
-// the file and compares.
+// rajagopal_neck), speed 1.2534 m/s (least-squares slope of pelvis_tx), toe off at 66.5 % of the cycle by the same
+// method (the minimum of the right toe marker `rtoe` minus the PSIS midpoint along the walking direction, on the
+// fitted cycle; the right toes origin starts to rise earlier, at 62 %, t = 0.955 s: the generator maps the requested
+// toe off onto this phase so that Zeni's events on a generated walk fall on its walkway's, as on a real walk's). The
+// test SynthGaitCycle.EmbeddedCoefficientsMatchTheMeasuredWalk refits the file and compares;
+// SynthGaitCycle.ToeOffPhaseIsZenisOnTheCycle recomputes the toe-off phase.
 #pragma once
 
 #include <mmc/synth/gait_cycle.hpp>
@@ -22,7 +25,7 @@ inline const GaitCycle& measuredGaitCycle() {
     cycle.axial_names = measuredAxialCoordinates();
     cycle.period = 1.140;
     cycle.speed = 1.2534;
-    cycle.toe_off_phase = 0.62;
+    cycle.toe_off_phase = 0.665;
     cycle.source = "opensim-core example3DWalking coordinates.sto (Rajagopal et al. 2016), 8 harmonics";
     cycle.right = {
         /* hip_flexion_r */ {0.18552443677668967, {0.37482458846582511, -0.065998376393007763, -0.0259542192083934, 0.0069917724491926512, -0.0045035044898961481, 0.0053495195300073007, -0.00084113412396144734, 8.3999159957188493e-05}, {-0.011606995879129625, -0.025407421524621287, 0.024848776411519218, 0.00099696660264535024, 0.0033742944950000673, -0.0005076411797353339, 0.00081835752952885395, 0.00022503673630621093}},

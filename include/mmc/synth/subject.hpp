@@ -5,6 +5,8 @@
 
 #include <mmc/core/error.hpp>
 #include <mmc/core/subject.hpp>
+#include <mmc/kinematics/data.hpp>
+#include <mmc/kinematics/forward_kinematics.hpp>
 #include <mmc/kinematics/model.hpp>
 #include <mmc/synth/anthropometry.hpp>
 #include <mmc/synth/anthropometry_data.hpp>
@@ -46,8 +48,9 @@ struct SubjectConfig {
   double asymmetry_sd = 0.004;
   double asymmetry_max = 0.012;
   double marker_offset_max = 0.02;    ///< m, largest displacement of a true marker from the model's placement
-  /// Markers closer than this to their body's long (Y) axis are treated as internal (joint centres): displaced in a
-  /// random 3D direction. Others sit on the skin: displaced tangentially (perpendicular to the radial direction).
+  /// Markers closer than this to their body's long axis are treated as internal (joint centres): displaced in a
+  /// random 3D direction. Others sit on the skin: displaced tangentially (perpendicular to the skin's outward
+  /// normal, see detail::skinNormal()). Markers on the feet all sit on the skin.
   double surface_marker_radius = 0.03;
 };
 
@@ -83,6 +86,47 @@ inline const std::vector<GroupMeasures>& groupMeasures() {
   return table;
 }
 
+/// Whether a body is part of the foot (the calcaneus and the toes: long axis X, forward, in OpenSim's foot frames;
+/// the other bodies' long axis is Y, along the segment).
+inline bool isFootBody(const std::string& body_name) {
+  return body_name.compare(0, 5, "calcn") == 0 || body_name.compare(0, 4, "toes") == 0;
+}
+
+/// Minimum height (m) of a true foot marker above the sole in the model's default (standing) pose: a marker moved
+/// along the skin stays on it, above the floor the sole stands on (the marker's radius and the skin under it).
+inline constexpr double kMinFootMarkerHeight = 0.005;
+
+/// The outward normal (unit, body frame) of the skin at a marker placed at `placed` (body frame, m, after scaling)
+/// on `body`, or zero for an internal marker (a joint centre: closer than `surface_radius` to the long axis). For
+/// a body along its Y axis the normal is radial from that axis. The foot is a body along X: on the calcaneus a
+/// marker behind the ankle joint centre sits on the back of the heel, whose skin faces backwards (-X: the marker
+/// moves up and down and sideways on the heel, not along the foot); the others sit on the top and sides of the
+/// foot, radial from the line along X through the metatarsophalangeal joint (the toes' origin); on the toes,
+/// radial from the toes' X axis.
+inline Eigen::Vector3d skinNormal(const kinematics::Model<double>& model, int body, const Eigen::Vector3d& placed,
+                                  const Eigen::Vector3d& scale, double surface_radius) {
+  const std::string& name = model.bodyName(body);
+  if (!isFootBody(name)) {
+    const Eigen::Vector3d radial(placed.x(), 0.0, placed.z());
+    return radial.norm() >= surface_radius ? Eigen::Vector3d(radial.normalized()) : Eigen::Vector3d::Zero();
+  }
+  Eigen::Vector3d axis_point = Eigen::Vector3d::Zero();  // a point of the long axis, body frame, after scaling
+  if (name.compare(0, 5, "calcn") == 0) {
+    // The ankle joint centre (the talus origin) in the calcaneus frame: the inverse of the subtalar placement.
+    const kinematics::Transform<double>& talus_from_calcn = model.joint(body).parent_from_joint;
+    const Eigen::Vector3d ankle = -(talus_from_calcn.R.transpose() * talus_from_calcn.t);
+    if (placed.x() < ankle.cwiseProduct(scale).x()) return -Eigen::Vector3d::UnitX();
+    for (int child = body + 1; child < model.numBodies(); ++child) {
+      if (model.joint(child).parent == body && model.bodyName(child).compare(0, 4, "toes") == 0) {
+        axis_point = model.joint(child).parent_from_joint.t.cwiseProduct(scale);
+        break;
+      }
+    }
+  }
+  const Eigen::Vector3d radial(0.0, placed.y() - axis_point.y(), placed.z() - axis_point.z());
+  return radial.norm() > 1e-9 ? Eigen::Vector3d(radial.normalized()) : Eigen::Vector3d::UnitY();
+}
+
 }  // namespace detail
 
 /// Generates a subject for `model` (its scale groups and markers) from `seed`. Sex, stature and mass as configured
@@ -91,8 +135,9 @@ inline const std::vector<GroupMeasures>& groupMeasures() {
 /// generic man (1.70 m, 75 kg), clamped to max_scale_deviation around stature / 1.70; groups the table does not
 /// know scale uniformly by stature / 1.70. Bilateral groups (names ending _r / _l) get a left/right asymmetry.
 /// True marker offsets: the model's plus a displacement of uniform random length up to marker_offset_max (m,
-/// physical), tangential to the skin for surface markers. Every part draws from its own named stream, so e.g. a
-/// marker's displacement does not depend on which other markers the set has.
+/// physical), tangential to the skin for surface markers (detail::skinNormal()); a foot marker is drawn again until
+/// it lies kMinFootMarkerHeight above the sole in the standing pose. Every part draws from its own named stream, so
+/// e.g. a marker's displacement does not depend on which other markers the set has.
 inline SyntheticSubject generateSubject(const kinematics::Model<double>& model, const SubjectConfig& config,
                                         std::uint64_t seed) {
   const std::string where = "generateSubject";
@@ -160,26 +205,40 @@ inline SyntheticSubject generateSubject(const kinematics::Model<double>& model, 
   }
 
   s.marker_displacements = Eigen::Matrix3Xd::Zero(3, model.numMarkers());
+  kinematics::Data<double> standing(model);  // the default pose, on the floor z = 0 (unscaled)
+  {
+    const Eigen::VectorXd q = model.defaultCoordinates();
+    kinematics::forwardKinematics(model, standing, q.data());
+  }
   for (int m = 0; m < model.numMarkers(); ++m) {
     const kinematics::Marker<double>& marker = model.marker(m);
     Random stream(streamSeed(seed, "marker/" + marker.name));
     const int g = model.scaleGroup(marker.body);
     const Eigen::Vector3d scale = g >= 0 ? Eigen::Vector3d(s.body.group_scales.col(g)) : Eigen::Vector3d::Ones();
     const Eigen::Vector3d placed = marker.offset.cwiseProduct(scale);  // physical position in the body frame
-    const Eigen::Vector3d radial(placed.x(), 0.0, placed.z());
-    Eigen::Vector3d direction;
-    stream.normals(direction.data(), 3);
-    const double u = stream.uniform();
-    double length;
-    if (radial.norm() >= config.surface_marker_radius) {
-      const Eigen::Vector3d n = radial.normalized();
-      direction -= direction.dot(n) * n;
-      length = config.marker_offset_max * std::sqrt(u);  // uniform over a disc on the skin
-    } else {
-      length = config.marker_offset_max * std::cbrt(u);  // uniform in a ball
+    const Eigen::Vector3d n = detail::skinNormal(model, marker.body, placed, scale, config.surface_marker_radius);
+    const auto& body_pose = standing.world_from_body[marker.body];
+    auto standingHeight = [&](const Eigen::Vector3d& offset) { return (body_pose.R * offset + body_pose.t).z(); };
+    // A foot marker must stay above the sole (unless the model's own placement is not).
+    const bool above_sole = detail::isFootBody(model.bodyName(marker.body)) &&
+                            standingHeight(marker.offset) >= detail::kMinFootMarkerHeight;
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      Eigen::Vector3d direction;
+      stream.normals(direction.data(), 3);
+      const double u = stream.uniform();
+      double length;
+      if (n.squaredNorm() > 0.0) {
+        direction -= direction.dot(n) * n;
+        length = config.marker_offset_max * std::sqrt(u);  // uniform over a disc on the skin
+      } else {
+        length = config.marker_offset_max * std::cbrt(u);  // uniform in a ball
+      }
+      const double norm = direction.norm();
+      d = norm > 1e-12 ? Eigen::Vector3d(direction / norm * length) : Eigen::Vector3d::Zero();
+      if (!above_sole || standingHeight(marker.offset + d.cwiseQuotient(scale)) >= detail::kMinFootMarkerHeight) break;
+      d.setZero();  // no displacement if no draw stays above the sole
     }
-    const double norm = direction.norm();
-    const Eigen::Vector3d d = norm > 1e-12 ? Eigen::Vector3d(direction / norm * length) : Eigen::Vector3d::Zero();
     s.marker_displacements.col(m) = d;
     s.body.marker_offsets.col(m) = marker.offset + d.cwiseQuotient(scale);
   }

@@ -384,8 +384,18 @@ inline SyntheticSession generateSession(const SessionConfig& config, const std::
   Random phases(streamSeed(seed, "start_phase"));
   const double drawn_phase = phases.uniform();
   gait.start_phase = config.start_phase >= 0.0 ? config.start_phase : drawn_phase;
-  session.walk = generateWalk(skeleton, subject.body.group_scales.data(), subject.stature, gait, session.walkway,
-                              duration, fps);
+  // A walk the gait solve cannot make is refused naming the session's seed (generateWalk names the gait knobs).
+  auto walkOrError = [&](const std::string& who, auto&& generate) {
+    try {
+      return generate();
+    } catch (const Error& e) {
+      throw Error(where, str("[session] seed = ", seed, ", ", who, ": ", e.what()));
+    }
+  };
+  session.walk = walkOrError("subject", [&] {
+    return generateWalk(skeleton, subject.body.group_scales.data(), subject.stature, gait, session.walkway, duration,
+                        fps);
+  });
   report("gait", 0.5);
 
   SyntheticSubject second;
@@ -407,8 +417,10 @@ inline SyntheticSession generateSession(const SessionConfig& config, const std::
     check(reach >= duration - 1e-9, where, "the second person's line (", session.second_path.length(),
           " m) is too short for a ", duration, " s walk at ", second_parameters_speed,
           " m/s; set second_person.speed lower or disable the second person");
-    session.second_walk = generateWalk(skeleton, second.body.group_scales.data(), second.stature, second_gait,
-                                       session.second_path, duration, fps);
+    session.second_walk = walkOrError("second person", [&] {
+      return generateWalk(skeleton, second.body.group_scales.data(), second.stature, second_gait, session.second_path,
+                          duration, fps);
+    });
     session.has_second_person = true;
   }
   report("gait", 1.0);

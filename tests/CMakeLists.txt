@@ -21,6 +21,7 @@ set(MMC_CORE_TEST_SOURCES
   synth/test_synth_config.cpp
   trajectory/test_implicit_mlp.cpp
   capture/test_capture.cpp
+  synth/test_gait.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp tools/test_reconstruct_tool.cpp)

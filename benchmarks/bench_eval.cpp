@@ -1,6 +1,9 @@
 // How well the current pipeline does in the synthetic gait lab: robust triangulation of the noisy MOVI-87
 // detections, scored by metrics::evaluate against the session's truth and its walkway, across scenarios (speeds,
-// impairments, 8 cameras, and the noise-free detections as the floor).
+// impairments, 8 cameras, and the noise-free detections as the floor), each in both detector worlds: the
+// independent detector of the first sessions (white Student-t pixel noise aimed at the true markers) and the
+// correlated default (per-keypoint bias on the body, AR(1) pixel error, confidence falling with the error; see
+// synth/observations.hpp), side by side.
 //
 // Each scenario is a 10 s walk on the walkway (at 1.4 m/s, where 10 s do not fit on its 10.1 m, the whole walkway:
 // 7.2 s), 10 cameras unless said, the default subject draw and second person, for seeds 1-3 (the same subjects in
@@ -8,13 +11,14 @@
 // - points: keypoints triangulated (finite, confidence > 0) / frames x 87; of the others, how many had fewer than
 //   two confident views, and how many were rejected (degenerate, or by the reprojection gate when there is one);
 // - median, p95, mean: distance of the 3D keypoints to the true markers (mm; median and p95 are the mean over
-//   seeds of each seed's figure, the mean is pooled);
+//   seeds of each seed's figure, the mean is pooled); "aim" the same against the points the detector aims at (the
+//   true markers moved by the detector's bias: the reconstruction's own error without the detector's bias);
 // - GC_5: detections (confidence >= 0.5) whose keypoint reprojects within 5 px, pooled over seeds;
 // - footfalls: Zeni et al. footfalls on the keypoints / the walkway's, and how many of the walkway's were matched;
 // - step, stride, width, HS: errors against the walkway, mean +- sigma_IQR (mm; heel strike in ms) pooled over the
 //   matched footfalls of all seeds, from the keypoints and, as the method's own floor, from the true markers.
 //
-// Usage: mmc_bench_eval [--table-only] [--per-seed] [Google Benchmark flags]. The table comes first (15-25 s
+// Usage: mmc_bench_eval [--table-only] [--per-seed] [Google Benchmark flags]. The table comes first (30-50 s
 // on one core), then the timings of triangulate() and evaluate() on a 10 s session; --table-only stops after the
 // table, --per-seed adds a row per seed. Exits 1 if the noise-free floor is not exact (a broken pipeline).
 #include <mmc/io/load_model.hpp>
@@ -66,9 +70,7 @@ struct Run {
 
   /// Generates the session and its walkway; triangulate() runs the pipeline.
   explicit Run(const synth::SessionConfig& config) : session(synth::generateSession(config, movi87())) {
-    std::vector<synth::WalkwayRow> rows;
-    for (const synth::Footfall& f : session.walk.footfalls) rows.push_back({f});
-    walkway = synth::walkwayFootfalls(rows);
+    walkway = synth::walkwayFootfalls(session.walk.footfalls);
   }
 
   void triangulate() { keypoints = triangulation::triangulate(session.rig, detections(), {}, {}, &statuses); }
@@ -81,6 +83,7 @@ struct Run {
     in.rig = &session.rig;
     in.detections = &detections();
     in.true_markers = &session.sets.front().markers;
+    in.aim_points = &session.sets.front().observations.aim;
     in.walkway = &walkway;
     return in;
   }
@@ -88,18 +91,27 @@ struct Run {
 
 struct Scenario {
   std::string name;
+  std::string world;            ///< the detector preset ("independent", "correlated"), "-" for the noise-free floor
   synth::SessionConfig config;  ///< the seed is set per run
 };
 
 std::vector<Scenario> scenarios() {
   std::vector<Scenario> s;
   auto add = [&](const std::string& name, auto&& change) {
-    Scenario scenario{name, {}};
-    change(scenario.config);
-    // 10 s, or the whole walkway when 10 s do not fit on it (slow_small_steps only lowers the speed).
-    synth::SessionConfig& c = scenario.config;
-    c.duration = c.gait.speed * 10.0 <= synth::walkwayPath(c.room).length() ? 10.0 : 0.0;
-    s.push_back(scenario);
+    for (const std::string world : {"independent", "correlated"}) {
+      Scenario scenario{name, world, {}};
+      scenario.config.observations = synth::detectorPreset(world);
+      change(scenario.config);
+      // 10 s, or the whole walkway when 10 s do not fit on it (slow_small_steps only lowers the speed).
+      synth::SessionConfig& c = scenario.config;
+      c.duration = c.gait.speed * 10.0 <= synth::walkwayPath(c.room).length() ? 10.0 : 0.0;
+      if (!c.observations.noise) {  // the floor: no detector error in either world
+        scenario.world = "-";
+        s.push_back(scenario);
+        break;
+      }
+      s.push_back(scenario);
+    }
   };
   for (double speed : {0.6, 1.0, 1.4}) {
     char name[64];
@@ -127,7 +139,7 @@ struct RunFigures {
   /// Points missing because fewer than two views are confident, and the other failures (degenerate, rejected by the
   /// reprojection gate).
   std::size_t too_few_views = 0, failed = 0;
-  metrics::ErrorSummary distance_mm;
+  metrics::ErrorSummary distance_mm, aim_distance_mm;
   std::size_t gc_within = 0, gc_detections = 0;
   std::size_t footfalls = 0, matched = 0, walkway = 0;
   std::size_t true_footfalls = 0, true_matched = 0;
@@ -165,6 +177,7 @@ RunFigures runOnce(const synth::SessionConfig& config) {
   r.seconds_evaluate = secondsSince(start);
 
   if (ev.keypoints_vs_truth) r.distance_mm = ev.keypoints_vs_truth->distance_mm;
+  if (ev.keypoints_vs_aim) r.aim_distance_mm = ev.keypoints_vs_aim->distance_mm;
   if (ev.geometric_consistency) {
     const auto& gc = *ev.geometric_consistency;
     for (std::size_t i = 0; i < gc.thresholds_px.size(); ++i)
@@ -250,6 +263,7 @@ std::string meanSpread(const std::vector<double>& errors, double scale, int deci
 /// The row's figures: runs pooled (counts, errors, the mean distance), seed means of the medians and p95s.
 struct Row {
   std::string name;
+  std::string world;
   std::vector<RunFigures> runs;
 };
 
@@ -260,15 +274,16 @@ std::string countOf(std::size_t part, std::size_t whole) {
 }
 
 void printTables(const std::vector<Row>& rows) {
-  Table reconstruction({"scenario", "seeds", "points triangulated", "< 2 views", "rejected", "median mm", "p95 mm",
-                        "mean mm", "GC_5"},
-                       "lrrrrrrrr");
-  Table gait({"scenario", "footfalls", "step mm", "stride mm", "width mm", "HS ms", "truth: footfalls", "step mm",
-              "stride mm", "width mm", "HS ms"},
-             "lrrrrrrrrrr");
+  Table reconstruction({"scenario", "detector", "seeds", "points triangulated", "< 2 views", "rejected", "median mm",
+                        "p95 mm", "mean mm", "aim: median", "p95", "mean", "GC_5"},
+                       "llrrrrrrrrrrr");
+  Table gait({"scenario", "detector", "footfalls", "step mm", "stride mm", "width mm", "HS ms", "truth: footfalls",
+              "step mm", "stride mm", "width mm", "HS ms"},
+             "llrrrrrrrrrr");
   for (const Row& row : rows) {
     RunFigures sum;
-    double median = 0.0, p95 = 0.0, distance_sum = 0.0;
+    double median = 0.0, p95 = 0.0, distance_sum = 0.0, aim_median = 0.0, aim_p95 = 0.0, aim_sum = 0.0;
+    std::size_t aim_count = 0;
     std::size_t distance_count = 0;
     for (const RunFigures& r : row.runs) {
       sum.points += r.points;
@@ -279,6 +294,10 @@ void printTables(const std::vector<Row>& rows) {
       p95 += r.distance_mm.p95_abs / row.runs.size();
       distance_sum += r.distance_mm.mean_abs * r.distance_mm.count;
       distance_count += r.distance_mm.count;
+      aim_median += r.aim_distance_mm.median / row.runs.size();
+      aim_p95 += r.aim_distance_mm.p95_abs / row.runs.size();
+      aim_sum += r.aim_distance_mm.mean_abs * r.aim_distance_mm.count;
+      aim_count += r.aim_distance_mm.count;
       sum.gc_within += r.gc_within;
       sum.gc_detections += r.gc_detections;
       sum.footfalls += r.footfalls;
@@ -295,20 +314,22 @@ void printTables(const std::vector<Row>& rows) {
       append(sum.true_width, r.true_width);
       append(sum.true_heel_strike, r.true_heel_strike);
     }
-    reconstruction.addRow({row.name, std::to_string(row.runs.size()), countOf(sum.points, sum.total),
+    reconstruction.addRow({row.name, row.world, std::to_string(row.runs.size()), countOf(sum.points, sum.total),
                            std::to_string(sum.too_few_views), std::to_string(sum.failed), fixed(median, 1),
                            fixed(p95, 1), fixed(distance_count ? distance_sum / distance_count : NAN, 1),
+                           fixed(aim_median, 1), fixed(aim_p95, 1), fixed(aim_count ? aim_sum / aim_count : NAN, 1),
                            fixed(sum.gc_detections ? static_cast<double>(sum.gc_within) / sum.gc_detections : NAN, 3)});
     const auto footfalls = [&](std::size_t found, std::size_t matched) {
       return std::to_string(found) + "/" + std::to_string(sum.walkway) + " (" + std::to_string(matched) + ")";
     };
-    gait.addRow({row.name, footfalls(sum.footfalls, sum.matched), meanSpread(sum.step, 1000.0, 1),
+    gait.addRow({row.name, row.world, footfalls(sum.footfalls, sum.matched), meanSpread(sum.step, 1000.0, 1),
                  meanSpread(sum.stride, 1000.0, 1), meanSpread(sum.width, 1000.0, 1),
                  meanSpread(sum.heel_strike, 1000.0, 0), footfalls(sum.true_footfalls, sum.true_matched),
                  meanSpread(sum.true_step, 1000.0, 1), meanSpread(sum.true_stride, 1000.0, 1),
                  meanSpread(sum.true_width, 1000.0, 1), meanSpread(sum.true_heel_strike, 1000.0, 0)});
   }
-  std::printf("3D keypoints (robust triangulation, default options) against the true markers\n");
+  std::printf("3D keypoints (robust triangulation, default options) against the true markers, and against the\n"
+              "detector's aim points (the true markers moved by its bias; the same as the truth without bias)\n");
   reconstruction.print();
   std::printf("\nGait against the walkway (Zeni events; error mean +- sigma_IQR; footfalls: found/walkway (matched))\n"
               "from the 3D keypoints, and from the true markers (the method's own floor)\n");
@@ -321,7 +342,7 @@ bool printTable(bool per_seed) {
   double generate = 0.0, triangulate = 0.0, evaluate = 0.0;
   bool floor_exact = true;
   for (const Scenario& scenario : scenarios()) {
-    Row row{scenario.name, {}};
+    Row row{scenario.name, scenario.world, {}};
     for (std::uint64_t seed : kSeeds) {
       synth::SessionConfig config = scenario.config;
       config.seed = seed;
@@ -330,7 +351,7 @@ bool printTable(bool per_seed) {
       generate += r.seconds_generate;
       triangulate += r.seconds_triangulate;
       evaluate += r.seconds_evaluate;
-      if (per_seed) seed_rows.push_back({scenario.name + " seed " + std::to_string(seed), {r}});
+      if (per_seed) seed_rows.push_back({scenario.name + " seed " + std::to_string(seed), scenario.world, {r}});
       if (!config.observations.noise) floor_exact = floor_exact && r.distance_mm.valid && r.distance_mm.p95_abs < 1.0;
     }
     rows.push_back(std::move(row));
@@ -350,7 +371,7 @@ bool printTable(bool per_seed) {
 
 // --- timings ----------------------------------------------------------------------------------------------------
 
-/// A 10 s session at 1.0 m/s, 10 cameras, seed 1, triangulated once.
+/// A 10 s session at 1.0 m/s, 10 cameras, seed 1 (the default, correlated detector), triangulated once.
 const Run& tenSeconds() {
   static const Run run = [] {
     synth::SessionConfig config;

@@ -17,6 +17,7 @@ set(MMC_CORE_TEST_SOURCES
   io/test_trc.cpp
   synth/test_synth.cpp
   synth/test_synth_config.cpp
+  synth/test_detector.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp)

@@ -8,11 +8,12 @@
 #include <mmc/io/mot.hpp>
 #include <mmc/io/npy.hpp>
 #include <mmc/io/trc.hpp>
+#include <mmc/io/session_toml.hpp>
+#include <mmc/io/subject_toml.hpp>
+#include <mmc/io/walkway_csv.hpp>
 #include <mmc/metrics/evaluation.hpp>
-#include <mmc/synth/session.hpp>
 
 #include <CLI/CLI.hpp>
-#include <toml++/toml.h>
 
 #include <filesystem>
 #include <optional>
@@ -25,35 +26,6 @@ using metrics::ErrorSummary;
 using metrics::Statistic;
 
 constexpr const char* kDefaultModel = "rajagopal_neck/rajagopal_neck.urdf";
-
-/// What a synthetic session folder says about itself ([session] keypoint_sets, [result] model and marker_sets).
-struct SessionInfo {
-  std::vector<std::string> keypoint_sets;
-  std::string model = kDefaultModel;
-  std::vector<std::string> marker_sets;
-};
-
-SessionInfo readSessionInfo(const fs::path& folder) {
-  const fs::path file = folder / "session.toml";
-  check(fs::exists(file), file.string(),
-        "not found: expected a session folder written by 'mmc synth' (session.toml is written last)");
-  SessionInfo info;
-  toml::table root;
-  try {
-    root = toml::parse_file(file.string());
-  } catch (const toml::parse_error& e) {
-    throw Error(file.string(), str("line ", e.source().begin.line, ": ", e.description()));
-  }
-  if (const toml::array* sets = root["session"]["keypoint_sets"].as_array())
-    for (const auto& s : *sets)
-      if (const auto name = s.value<std::string>()) info.keypoint_sets.push_back(*name);
-  check(!info.keypoint_sets.empty(), file.string(), "[session] keypoint_sets: expected a list of keypoint sets");
-  if (const auto model = root["result"]["model"].value<std::string>()) info.model = *model;
-  if (const toml::array* sets = root["result"]["marker_sets"].as_array())
-    for (const auto& s : *sets)
-      if (const auto name = s.value<std::string>()) info.marker_sets.push_back(*name);
-  return info;
-}
 
 /// A path given on the command line, or `fallback` when it is empty (and `fallback` exists, if `optional`).
 std::string chosen(const std::string& given, const fs::path& fallback, bool optional = false) {
@@ -80,6 +52,8 @@ void printDistances(std::ostream& out, const std::string& title, const metrics::
   out << "mean " << formatFixed(s.mean_abs, 2) << " mm, median " << formatFixed(s.median, 2) << ", RMSE "
       << formatFixed(s.rmse, 2) << ", p95 " << formatFixed(s.p95_abs, 2) << ", max " << formatFixed(s.max_abs, 1)
       << " mm over " << s.count << " points";
+  if (d.marker_rmse_mean_mm.valid)
+    out << "; per-marker RMSE, mean over markers " << formatFixed(d.marker_rmse_mean_mm.value, 2) << " mm";
   if (!d.worst.empty()) {
     out << "; worst:";
     for (const auto& [name, value] : d.worst) out << " " << name << " " << formatFixed(value, 1);
@@ -109,15 +83,17 @@ void printReport(std::ostream& out, const metrics::Evaluation& ev) {
     if (ev.true_limits) out << "   truth: v0 " << fraction(ev.true_limits->v0);
     out << "\n";
   }
-  if (ev.pose_noise) {
-    out << "  pose noise " << (ev.pose_noise->value.valid ? formatFixed(ev.pose_noise->value.value * 1e6, 2) : "-")
-        << " x 1e-6 rad^2/frame";
-    if (ev.true_pose_noise && ev.true_pose_noise->value.valid)
-      out << " (truth " << formatFixed(ev.true_pose_noise->value.value * 1e6, 2) << ")";
-    out << ", seed's RMS " << (ev.pose_noise_seed->value.valid ? formatFixed(ev.pose_noise_seed->value.value, 5) : "-")
-        << " per frame\n";
+  if (ev.pose_noise_seed && ev.pose_noise) {
+    // The seed's definition first (the paper's 0.047 is of it), then the mean-square variant.
+    const auto value = [](const std::optional<metrics::PoseNoise>& p, double scale, int decimals) {
+      return p && p->value.valid ? formatFixed(p->value.value * scale, decimals) : std::string("-");
+    };
+    out << "  pose noise " << value(ev.pose_noise_seed, 1.0, 5) << " per frame (RMS of frame-to-frame differences, "
+        << "as the seed; truth " << value(ev.true_pose_noise_seed, 1.0, 5) << "); mean square "
+        << value(ev.pose_noise, 1e6, 2) << " x 1e-6 rad^2/frame (truth " << value(ev.true_pose_noise, 1e6, 2) << ")\n";
   }
-  const bool any_truth = ev.joint_angles || ev.model_markers_truth_distance || ev.keypoints_vs_truth || ev.subject;
+  const bool any_truth = ev.joint_angles || ev.model_markers_truth_distance || ev.keypoints_vs_truth || ev.subject ||
+                         ev.keypoints_vs_aim || ev.model_markers_aim_distance;
   if (any_truth) out << "\nAgainst truth\n";
   if (ev.joint_angles) {
     out << "  joint angles: RMSE " << fraction(ev.joint_angles->rotational_rmse_deg, 3) << " deg over rotations, "
@@ -137,6 +113,9 @@ void printReport(std::ostream& out, const metrics::Evaluation& ev) {
   }
   if (ev.model_markers_truth_distance) printDistances(out, "model markers vs true markers", *ev.model_markers_truth_distance);
   if (ev.keypoints_vs_truth) printDistances(out, "3D keypoints vs true markers", *ev.keypoints_vs_truth);
+  if (ev.model_markers_aim_distance)
+    printDistances(out, "model markers vs the detector's aim points", *ev.model_markers_aim_distance);
+  if (ev.keypoints_vs_aim) printDistances(out, "3D keypoints vs the detector's aim points", *ev.keypoints_vs_aim);
   if (ev.subject) {
     out << "  subject: scales " << fraction(ev.subject->scale_mean_abs_relative_error, 5)
         << " mean |relative error|, marker offsets " << fraction(ev.subject->offset_mean_error_mm, 2)
@@ -242,7 +221,8 @@ int runEval(int argc, char** argv, std::ostream& out, std::ostream& err) {
     check(!self || have_truth, "--self", "needs --truth DIR");
     fs::path set_folder;
     if (have_truth) {
-      const SessionInfo info = readSessionInfo(truth_dir);
+      io::SessionInfo info = io::readSessionInfo(truth_dir);
+      if (info.model.empty()) info.model = kDefaultModel;
       if (set_name.empty()) set_name = info.keypoint_sets.front();
       const auto it = std::find(info.keypoint_sets.begin(), info.keypoint_sets.end(), set_name);
       check(it != info.keypoint_sets.end(), (fs::path(truth_dir) / "session.toml").string(), "no keypoint set '",
@@ -282,14 +262,14 @@ int runEval(int argc, char** argv, std::ostream& out, std::ostream& err) {
     }
     std::optional<Motion> motion, true_motion;
     std::optional<Subject> subject, true_subject;
-    std::optional<MarkerTrajectories> keypoints, true_markers;
+    std::optional<MarkerTrajectories> keypoints, true_markers, aim_points;
     std::optional<Detections> detections;
     std::optional<CameraRig> rig;
     std::optional<std::vector<metrics::Footfall>> walkway;
     io::TrcReadOptions trc;
     trc.axes = axes == "opensim" ? io::TrcAxes::kOpenSimYUp : io::TrcAxes::kWorld;
     if (!motion_path.empty()) in.motion = &motion.emplace(io::readMot(motion_path).motion);
-    if (!subject_path.empty()) in.subject = &subject.emplace(synth::readSubjectToml(subject_path).body);
+    if (!subject_path.empty()) in.subject = &subject.emplace(io::readSubjectToml(subject_path).body);
     if (!markers_path.empty()) in.keypoints = &keypoints.emplace(io::readTrc(markers_path, self ? io::TrcReadOptions{} : trc));
     if (!calibration_path.empty()) {
       in.rig = &rig.emplace(io::readCalibrationToml(calibration_path));
@@ -297,22 +277,38 @@ int runEval(int argc, char** argv, std::ostream& out, std::ostream& err) {
     }
     if (have_truth) {
       in.true_motion = &true_motion.emplace(io::readMot(fs::path(truth_dir) / "truth" / "motion.mot").motion);
-      in.true_subject = &true_subject.emplace(synth::readSubjectToml(set_folder / "truth" / "subject.toml").body);
+      in.true_subject = &true_subject.emplace(io::readSubjectToml(set_folder / "truth" / "subject.toml").body);
       in.true_markers = &true_markers.emplace(io::readTrc(set_folder / "truth" / "markers.trc"));
+      // Sessions written before the correlated detector have no aim points (their detector aimed at the truth).
+      const fs::path aim_file = set_folder / "truth" / "aim_points.trc";
+      if (fs::exists(aim_file)) in.aim_points = &aim_points.emplace(io::readTrc(aim_file));
     }
-    if (!walkway_path.empty()) in.walkway = &walkway.emplace(synth::walkwayFootfalls(synth::readWalkwayCsv(walkway_path)));
+    if (!walkway_path.empty()) in.walkway = &walkway.emplace(io::walkwayFootfalls(io::readWalkwayCsv(walkway_path)));
 
-    // Every sequence must cover the same frames: say which file does not.
+    // Every sequence must cover the same frames at the same rate: say which file does not.
     {
-      std::vector<std::pair<std::string, int>> lengths;
-      if (motion) lengths.emplace_back(motion_path, motion->frames);
-      if (keypoints) lengths.emplace_back(markers_path, keypoints->frames);
-      if (detections) lengths.emplace_back(keypoints_path, detections->frames);
-      if (true_motion) lengths.emplace_back((fs::path(truth_dir) / "truth" / "motion.mot").string(), true_motion->frames);
-      if (true_markers) lengths.emplace_back((set_folder / "truth" / "markers.trc").string(), true_markers->frames);
-      for (const auto& [file, frames] : lengths)
-        check(frames == lengths.front().second, file, "has ", frames, " frames where ", lengths.front().first,
-              " has ", lengths.front().second, ": the result and the truth must cover the same frames");
+      struct Sequence {
+        std::string file;
+        int frames;
+        double fps;
+      };
+      std::vector<Sequence> sequences;
+      if (motion) sequences.push_back({motion_path, motion->frames, motion->fps});
+      if (keypoints) sequences.push_back({markers_path, keypoints->frames, keypoints->fps});
+      if (detections) sequences.push_back({keypoints_path, detections->frames, detections->fps});
+      if (true_motion)
+        sequences.push_back({(fs::path(truth_dir) / "truth" / "motion.mot").string(), true_motion->frames, true_motion->fps});
+      if (true_markers)
+        sequences.push_back({(set_folder / "truth" / "markers.trc").string(), true_markers->frames, true_markers->fps});
+      if (aim_points)
+        sequences.push_back({(set_folder / "truth" / "aim_points.trc").string(), aim_points->frames, aim_points->fps});
+      for (const Sequence& q : sequences) {
+        const Sequence& first = sequences.front();
+        check(q.frames == first.frames, q.file, "has ", q.frames, " frames where ", first.file, " has ", first.frames,
+              ": the result and the truth must cover the same frames");
+        check(metrics::sameFrameRate(q.fps, first.fps), q.file, "is at ", q.fps, " fps where ", first.file, " is at ",
+              first.fps, " fps: the result and the truth must have the same frame rate");
+      }
     }
     out << "Evaluating";
     if (!motion_path.empty()) out << " motion " << motion_path;

@@ -2,10 +2,13 @@
 // table and optionally as JSON.
 #include "commands.hpp"
 
+#include <mmc/io/atomic_file.hpp>
+#include <mmc/io/json.hpp>
 #include <mmc/io/load_model.hpp>
 #include <mmc/kinematics.hpp>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <filesystem>
@@ -99,109 +102,63 @@ Eigen::VectorXd poseCoordinates(const Model<double>& model, const std::string& p
 
 // --- JSON ------------------------------------------------------------------------------------------------------
 
-std::string jsonString(const std::string& s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    switch (ch) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(ch) < 0x20) {
-          char buffer[8];
-          std::snprintf(buffer, sizeof(buffer), "\\u%04x", ch);
-          out += buffer;
-        } else {
-          out += ch;
-        }
-    }
-  }
-  return out + "\"";
-}
-
-/// A number, or null when it is not finite (unbounded limits).
-std::string jsonNumber(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.10g", v);
-  return buffer;
-}
-
-std::string jsonVector(const Eigen::Vector3d& v) {
-  return "[" + jsonNumber(v.x()) + ", " + jsonNumber(v.y()) + ", " + jsonNumber(v.z()) + "]";
-}
-
 /// The model description as JSON, in SI units (rad, m) as the library holds it; unbounded limits are null.
-void writeJson(const Model<double>& model, const kinematics::Data<double>& data, const ModelFiles& files,
-               const std::string& marker_set, const std::string& pose, std::ostream& out) {
-  out << "{\n";
-  out << "  \"mmc_version\": " << jsonString(kVersion) << ",\n";
-  out << "  \"model\": " << jsonString(files.name) << ",\n";
-  out << "  \"urdf\": " << jsonString(files.urdf) << ",\n";
-  out << "  \"sidecar\": " << jsonString(files.sidecar) << ",\n";
-  out << "  \"marker_set\": " << jsonString(marker_set) << ",\n";
-  out << "  \"pose\": " << jsonString(pose) << ",\n";
-  out << "  \"degrees_of_freedom\": {\"coordinates\": " << model.numCoordinates()
-      << ", \"unlocked\": " << numUnlocked(model) << ", \"mimic_joints\": " << numMimicJoints(model) << "},\n";
-  out << "  \"bodies\": [\n";
+nlohmann::json modelJson(const Model<double>& model, const kinematics::Data<double>& data, const ModelFiles& files,
+                         const std::string& marker_set, const std::string& pose) {
+  using io::jsonNumber;
+  const auto vector = [](const Eigen::Vector3d& v) {
+    return nlohmann::json::array({jsonNumber(v.x()), jsonNumber(v.y()), jsonNumber(v.z())});
+  };
+  nlohmann::json bodies = nlohmann::json::array(), coordinates = nlohmann::json::array(),
+                 groups = nlohmann::json::array(), markers = nlohmann::json::array();
   for (int b = 0; b < model.numBodies(); ++b) {
     const auto& j = model.joint(b);
     const int g = model.scaleGroup(b);
-    out << "    {\"name\": " << jsonString(model.bodyName(b))
-        << ", \"parent\": " << (j.parent >= 0 ? jsonString(model.bodyName(j.parent)) : "null")
-        << ", \"joint\": " << jsonString(j.name) << ", \"joint_type\": " << jsonString(jointKind(j))
-        << ", \"scale_group\": " << (g >= 0 ? jsonString(model.scaleGroupName(g)) : "null") << "}"
-        << (b + 1 < model.numBodies() ? "," : "") << "\n";
+    bodies.push_back({{"name", model.bodyName(b)},
+                      {"parent", j.parent >= 0 ? nlohmann::json(model.bodyName(j.parent)) : nlohmann::json(nullptr)},
+                      {"joint", j.name},
+                      {"joint_type", jointKind(j)},
+                      {"scale_group", g >= 0 ? nlohmann::json(model.scaleGroupName(g)) : nlohmann::json(nullptr)}});
   }
-  out << "  ],\n  \"coordinates\": [\n";
   for (int i = 0; i < model.numCoordinates(); ++i) {
     const auto& c = model.coordinate(i);
-    out << "    {\"index\": " << i << ", \"name\": " << jsonString(c.name)
-        << ", \"unit\": " << jsonString(c.rotational ? "rad" : "m") << ", \"default\": " << jsonNumber(c.default_value)
-        << ", \"lower\": " << jsonNumber(c.lower) << ", \"upper\": " << jsonNumber(c.upper)
-        << ", \"locked\": " << (c.locked ? "true" : "false") << "}" << (i + 1 < model.numCoordinates() ? "," : "")
-        << "\n";
+    coordinates.push_back({{"index", i},
+                           {"name", c.name},
+                           {"unit", c.rotational ? "rad" : "m"},
+                           {"default", jsonNumber(c.default_value)},
+                           {"lower", jsonNumber(c.lower)},
+                           {"upper", jsonNumber(c.upper)},
+                           {"locked", c.locked}});
   }
-  out << "  ],\n  \"scale_groups\": [\n";
   for (int g = 0; g < model.numScaleGroups(); ++g) {
-    out << "    {\"name\": " << jsonString(model.scaleGroupName(g)) << ", \"bodies\": [";
-    bool first = true;
-    for (int b = 0; b < model.numBodies(); ++b) {
-      if (model.scaleGroup(b) != g) continue;
-      out << (first ? "" : ", ") << jsonString(model.bodyName(b));
-      first = false;
-    }
-    out << "]}" << (g + 1 < model.numScaleGroups() ? "," : "") << "\n";
+    nlohmann::json members = nlohmann::json::array();
+    for (int b = 0; b < model.numBodies(); ++b)
+      if (model.scaleGroup(b) == g) members.push_back(model.bodyName(b));
+    groups.push_back({{"name", model.scaleGroupName(g)}, {"bodies", members}});
   }
-  out << "  ],\n  \"markers\": [\n";
   for (int m = 0; m < model.numMarkers(); ++m) {
     const auto& mk = model.marker(m);
-    out << "    {\"name\": " << jsonString(mk.name) << ", \"body\": " << jsonString(model.bodyName(mk.body))
-        << ", \"kind\": " << jsonString(kinematics::toString(mk.kind)) << ", \"weight\": " << jsonNumber(mk.weight)
-        << ", \"offset\": " << jsonVector(mk.offset)
-        << ", \"world\": " << jsonVector(data.marker_positions.col(m)) << "}"
-        << (m + 1 < model.numMarkers() ? "," : "") << "\n";
+    markers.push_back({{"name", mk.name},
+                       {"body", model.bodyName(mk.body)},
+                       {"kind", kinematics::toString(mk.kind)},
+                       {"weight", jsonNumber(mk.weight)},
+                       {"offset", vector(mk.offset)},
+                       {"world", vector(data.marker_positions.col(m))}});
   }
-  out << "  ]\n}\n";
-}
-
-/// Writes `text` to `path` through a temporary file renamed into place, so a failure leaves no partial file.
-void writeFileAtomically(const std::string& path, const std::string& text) {
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream file(temporary, std::ios::binary);
-    check(file.good(), path, "cannot open the file for writing");
-    file << text;
-    file.flush();
-    check(file.good(), path, "writing the file failed");
-  }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) {
-    fs::remove(temporary, ec);
-    throw Error(path, "cannot move the written file into place");
-  }
+  return {{"mmc_version", kVersion},
+          {"model", files.name},
+          {"urdf", files.urdf},
+          {"sidecar", files.sidecar},
+          {"marker_set", marker_set},
+          {"pose", pose},
+          {"degrees_of_freedom",
+           {{"coordinates", model.numCoordinates()},
+            {"unlocked", numUnlocked(model)},
+            {"mimic_joints", numMimicJoints(model)}}},
+          {"bodies", bodies},
+          {"coordinates", coordinates},
+          {"scale_groups", groups},
+          {"markers", markers}};
 }
 
 // --- terminal --------------------------------------------------------------------------------------------------
@@ -312,9 +269,7 @@ int runModelInfo(int argc, char** argv, std::ostream& out, std::ostream& err) {
     kinematics::computeMarkers(model, data, q.data());
 
     if (!json_path.empty()) {
-      std::ostringstream json;
-      writeJson(model, data, files, marker_set, pose, json);
-      writeFileAtomically(json_path, json.str());
+      io::writeFileAtomically(json_path, modelJson(model, data, files, marker_set, pose).dump(2) + "\n");
     }
 
     out << "Model        " << files.name << "\n";

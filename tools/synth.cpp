@@ -1,4 +1,4 @@
-// `mmc synth --out DIR [--config FILE] [--seed N] [--duration S] [--keypoints SETS]`: a synthetic gait-lab session
+// `mmc synth --out DIR [--config FILE] [--seed N] [--duration S] [--keypoints SETS] [--detector PRESET]`: a synthetic gait-lab session
 // with ground truth (see include/mmc/synth/session.hpp for what it writes).
 #include "commands.hpp"
 
@@ -64,7 +64,7 @@ int runSynth(int argc, char** argv, std::ostream& out, std::ostream& err) {
       "a second person, 10 cameras; calibration, OpenPose JSON and .npz keypoints, and the truth (.mot, .trc, "
       "subject TOML, walkway CSV).",
       command);
-  std::string out_dir, config_path, keypoints, seed_text;
+  std::string out_dir, config_path, keypoints, seed_text, detector;
   double duration = 0.0;
   bool quiet = false;
   app.add_option("--out", out_dir, "the session folder to write (created when missing)")->required();
@@ -76,6 +76,10 @@ int runSynth(int argc, char** argv, std::ostream& out, std::ostream& err) {
       app.add_option("--duration", duration, "seconds to record (overrides the config's; 0 = the whole walkway)")
           ->check(CLI::Validator(durationError, "", "duration"));
   app.add_option("--keypoints", keypoints, "keypoint sets, comma-separated: movi87, halpe26, body25b, coco17");
+  app.add_option("--detector", detector,
+                 "the 2D detector preset (replaces the config's [observations]): correlated (the default: biased, "
+                 "temporally correlated, confidence falling with the error) or independent (white noise, no bias)")
+      ->check(CLI::IsMember(synth::detectorPresetNames()));
   app.add_flag("--quiet", quiet, "no progress output");
   try {
     app.parse(argc, argv);
@@ -88,6 +92,7 @@ int runSynth(int argc, char** argv, std::ostream& out, std::ostream& err) {
     if (seed_option->count() > 0) config.seed = std::stoull(seed_text);  // checked by seedError()
     if (duration_option->count() > 0) config.duration = duration;
     if (!keypoints.empty()) config.keypoint_sets = splitList(keypoints);
+    if (!detector.empty()) config.observations = synth::detectorPreset(detector);
     check(!config.keypoint_sets.empty(), "--keypoints", "no keypoint set given");
     // The file's knobs are checked (readSessionConfig); what the options changed is checked here, before any work.
     synth::validate(config, "options");

@@ -305,7 +305,7 @@ offset = [0.0, 0.0]
     mmc::io::readMarkerSet(bad_toml);
     FAIL();
   } catch (const mmc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad_syntax.toml: line 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bad_syntax.toml: invalid TOML at line 1"), std::string::npos) << e.what();
   }
 
   const std::string keypoints = writeTemp("kp.toml", R"(

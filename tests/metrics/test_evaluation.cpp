@@ -45,9 +45,7 @@ struct CleanSession {
     config.observations.noise = false;
     config.second_person.enabled = false;
     session = synth::generateSession(config, models);
-    std::vector<synth::WalkwayRow> rows;
-    for (const synth::Footfall& f : session.walk.footfalls) rows.push_back({f});
-    walkway = synth::walkwayFootfalls(rows);
+    walkway = synth::walkwayFootfalls(session.walk.footfalls);
   }
 
   const kinematics::Model<double>& model() const { return models.front().model; }
@@ -75,50 +73,108 @@ const CleanSession& clean() {
   return s;
 }
 
-TEST(Evaluation, TheTruthScoresPerfectlyAgainstItself) {
+/// The seed's pose noise computed here by hand: sqrt(mean of squared frame-to-frame differences) over every column
+/// (no angle of a true walk jumps by pi, so unwrapping changes nothing).
+double handPoseNoiseSeed(const Motion& m) {
+  double sum = 0.0;
+  long n = 0;
+  for (int j = 0; j < m.numCoordinates(); ++j)
+    for (int f = 0; f + 1 < m.frames; ++f) {
+      const double d = m.at(f + 1, j) - m.at(f, j);
+      sum += d * d;
+      ++n;
+    }
+  return std::sqrt(sum / n);
+}
+
+TEST(Evaluation, TheTrueMotionsModelMarkersAreTheTrueMarkersAndReprojectOntoTheDetections) {
+  // The result is the true motion and subject only: evaluate() computes the model markers itself, which must be
+  // the generator's true markers (computed separately by synth) and reproject onto the noise-free detections
+  // (projected by synth's observe()). The truth here is a copy of the motion 1 degree off on every rotational
+  // coordinate and 1 mm off on every translation, and the true subject's first group 2 % larger: known errors.
   const CleanSession& s = clean();
-  const metrics::Evaluation ev = metrics::evaluate(s.selfInputs());
+  metrics::EvaluationInputs in = s.selfInputs();
+  in.keypoints = nullptr;
+  Motion true_motion = s.session.walk.motion;
+  int rotational = 0, translational = 0;
+  for (int j = 0; j < true_motion.numCoordinates(); ++j) {
+    const int c = s.model().findCoordinate(true_motion.coordinate_names[j]);
+    ASSERT_GE(c, 0);
+    const bool rot = s.model().coordinate(c).rotational;
+    (rot ? rotational : translational) += 1;
+    for (int f = 0; f < true_motion.frames; ++f) true_motion.at(f, j) += rot ? 1.0 * kDeg : 0.001;
+  }
+  Subject true_subject = s.session.sets.front().subject.body;
+  true_subject.group_scales.col(0) *= 1.02;
+  in.true_motion = &true_motion;
+  in.true_subject = &true_subject;
+  const metrics::Evaluation ev = metrics::evaluate(in);
   ASSERT_TRUE(ev.geometric_consistency.has_value());
   EXPECT_EQ(ev.geometric_consistency_source, "model markers");
   EXPECT_GT(ev.geometric_consistency->detections, 1000u);
   EXPECT_EQ(ev.geometric_consistency->unprojectable, 0u);
   for (double f : ev.geometric_consistency->fraction) EXPECT_EQ(f, 1.0);  // GC_5 = GC_10 = ... = 1
-  ASSERT_TRUE(ev.marker_error.has_value());
-  EXPECT_EQ(ev.marker_error->distance_mm.count, static_cast<std::size_t>(s.session.walk.motion.frames) * 87u);
-  EXPECT_LT(ev.marker_error->distance_mm.max_abs, 1e-9);  // mm
+  EXPECT_FALSE(ev.marker_error.has_value());  // no keypoints
+  ASSERT_TRUE(ev.model_markers_truth_distance.has_value());
+  EXPECT_EQ(ev.model_markers_truth_distance->distance_mm.count, static_cast<std::size_t>(true_motion.frames) * 87u);
+  EXPECT_LT(ev.model_markers_truth_distance->distance_mm.max_abs, 1e-9);  // mm
   ASSERT_TRUE(ev.joint_angles.has_value());
-  EXPECT_EQ(ev.joint_angles->rotational_rmse_deg.value, 0.0);
-  EXPECT_EQ(ev.joint_angles->translational_rmse_mm.value, 0.0);
-  EXPECT_LT(ev.model_markers_truth_distance->distance_mm.max_abs, 1e-9);
-  EXPECT_EQ(ev.keypoints_vs_truth->distance_mm.max_abs, 0.0);
-  EXPECT_EQ(ev.subject->scale_mean_abs_relative_error.value, 0.0);
+  EXPECT_NEAR(ev.joint_angles->rotational_rmse_deg.value, 1.0, 1e-9);
+  EXPECT_EQ(ev.joint_angles->rotational_rmse_deg.count, static_cast<std::size_t>(rotational) * true_motion.frames);
+  EXPECT_NEAR(ev.joint_angles->translational_rmse_mm.value, 1.0, 1e-9);
+  EXPECT_EQ(ev.joint_angles->translational_rmse_mm.count, static_cast<std::size_t>(translational) * true_motion.frames);
+  ASSERT_TRUE(ev.subject.has_value());
+  // |1 / 1.02 - 1| on 3 axes of one group, mean over all groups and axes.
+  EXPECT_NEAR(ev.subject->scale_mean_abs_relative_error.value, (1.0 - 1.0 / 1.02) / true_subject.numScaleGroups(), 1e-12);
   EXPECT_EQ(ev.subject->offset_mean_error_mm.value, 0.0);
   // The generator keeps every joint within its limits; the pelvis's room coordinates are not joint limits.
+  ASSERT_TRUE(ev.limits.has_value());
   EXPECT_EQ(ev.limits->v0.value, 0.0);
   for (const std::string& name : ev.limits->coordinate_names) EXPECT_NE(name.rfind("pelvis_", 0), 0u) << name;
-  EXPECT_EQ(ev.pose_noise->value.value, ev.true_pose_noise->value.value);
-  // Gait: the model markers and the true markers are the same, so are their gaits; the walkway matches.
+  // Pose noise: the seed's definition leads, as computed by hand; a constant offset does not change it.
+  ASSERT_TRUE(ev.pose_noise_seed.has_value() && ev.true_pose_noise_seed.has_value());
+  EXPECT_NEAR(ev.pose_noise_seed->value.value, handPoseNoiseSeed(s.session.walk.motion), 1e-12);
+  EXPECT_NEAR(ev.true_pose_noise_seed->value.value, ev.pose_noise_seed->value.value, 1e-12);
+  // Gait: footfalls from the model markers and from the true markers; the walkway's are all matched by timing.
   ASSERT_EQ(ev.gait.size(), 2u);
   EXPECT_EQ(ev.gait[0].source, "model markers");
   EXPECT_EQ(ev.gait[1].source, "true markers");
-  EXPECT_EQ(ev.gait[0].footfalls.size(), ev.gait[1].footfalls.size());
   EXPECT_GE(ev.gait[0].footfalls.size(), 3u);
   ASSERT_TRUE(ev.gait[0].walkway.has_value());
   EXPECT_EQ(ev.gait[0].walkway->matches.size(), ev.gait[0].footfalls.size());
+  ASSERT_TRUE(ev.gait[0].walkway_timing.has_value());
   EXPECT_EQ(ev.gait[0].walkway_timing->matches.size(), s.walkway.size());
-  // Zeni's heel strike comes before the true contact (the heel is furthest ahead of the pelvis in terminal swing),
-  // by less than 0.15 s; the stride lengths (same heel marker on both ends) agree with the walkway's within 5 mm.
-  EXPECT_LT(ev.gait[0].walkway->heel_strike_s.mean, 0.0);
-  EXPECT_GT(ev.gait[0].walkway->heel_strike_s.mean, -0.15);
-  if (ev.gait[0].walkway->stride_length_m.valid) {
-    EXPECT_LT(ev.gait[0].walkway->stride_length_m.max_abs, 0.005);
-  }
-  // Cycles: the same motion between the same heel strikes.
+  // The stride lengths (the same heel marker at both ends) agree with the walkway's within 5 mm.
+  ASSERT_TRUE(ev.gait[0].walkway->stride_length_m.valid);
+  EXPECT_LT(ev.gait[0].walkway->stride_length_m.max_abs, 0.005);
+  // Cycles between the walkway's heel strikes: the result's motion is the truth's minus 1 degree everywhere.
   ASSERT_FALSE(ev.cycles.empty());
-  for (const auto& c : ev.cycles)
-    if (std::isfinite(c.mean_rmse_deg)) {
-      EXPECT_EQ(c.mean_rmse_deg, 0.0) << c.coordinate;
-    }
+  int compared = 0;
+  for (const auto& c : ev.cycles) {
+    if (!c.truth || !c.truth->valid) continue;
+    ASSERT_TRUE(std::isfinite(c.mean_rmse_deg)) << c.coordinate;
+    EXPECT_NEAR(c.mean_rmse_deg, 1.0, 1e-9) << c.coordinate;
+    ++compared;
+  }
+  EXPECT_GE(compared, 4);
+}
+
+TEST(Evaluation, ZeniEventsOnTheTrueMarkersAreWithinOneFrameOfTheWalkway) {
+  GTEST_SKIP() << "depends on the synthetic gait fix of issue 8 (synth/gait.hpp, the gait engineer's): Zeni heel "
+                  "strikes on the true markers come 76 ms before the walkway's at 1.0 m/s with the current gait";
+  const CleanSession& s = clean();
+  metrics::EvaluationInputs in;
+  in.keypoints = &s.session.sets.front().markers;
+  in.walkway = &s.walkway;
+  const metrics::Evaluation ev = metrics::evaluate(in);
+  ASSERT_EQ(ev.gait.size(), 1u);
+  ASSERT_TRUE(ev.gait[0].walkway.has_value());
+  const metrics::WalkwayComparison& c = *ev.gait[0].walkway;
+  ASSERT_GE(c.matches.size(), 3u);
+  const double frame = 1.0 / s.session.walk.motion.fps;
+  ASSERT_TRUE(c.heel_strike_s.valid && c.toe_off_s.valid);
+  EXPECT_LE(c.heel_strike_s.max_abs, frame);
+  EXPECT_LE(c.toe_off_s.max_abs, frame);
 }
 
 TEST(Evaluation, KnownPerturbationsGiveTheirErrors) {
@@ -157,16 +213,84 @@ TEST(Evaluation, KnownPerturbationsGiveTheirErrors) {
   EXPECT_NEAR(ev.keypoints_vs_truth->distance_mm.max_abs, 5.0, 1e-9);
   EXPECT_NEAR(ev.subject->scale_mean_abs_relative_error.value, 0.01 / (3.0 * subject.numScaleGroups()), 1e-12);
   EXPECT_EQ(ev.subject->offset_mean_error_mm.value, 0.0);
-  // Limits and noise see the same motion shifted: the pose noise does not change.
+  // Limits and noise see the same motion shifted: the pose noise (both definitions) does not change.
   EXPECT_NEAR(ev.pose_noise->value.value, ev.true_pose_noise->value.value, 1e-15);
+  EXPECT_NEAR(ev.pose_noise_seed->value.value, ev.true_pose_noise_seed->value.value, 1e-15);
   // The model markers moved (knee, scale), so the marker error is no longer 0 but the GC still counts most.
   EXPECT_GT(ev.marker_error->distance_mm.max_abs, 5.0);
   EXPECT_LT(ev.geometric_consistency->fraction[0], 1.0);
   // The knee cycle is 2 degrees off at every sample.
+  bool knee_cycle = false;
   for (const auto& c : ev.cycles)
     if (c.coordinate == "knee_angle_r") {
+      knee_cycle = true;
       EXPECT_NEAR(c.mean_rmse_deg, 2.0, 1e-9);
     }
+  EXPECT_TRUE(knee_cycle);
+}
+
+TEST(Evaluation, MarkerErrorAsTheSeedReportsItAndDistanceToTheAimPoints) {
+  const CleanSession& s = clean();
+  metrics::EvaluationInputs in = s.selfInputs();
+  // Keypoints off the true markers by 3 mm (even frames) and 4 mm (odd frames) along x for the first marker, and
+  // by 6 mm in every frame for the others: the first marker's mean distance is 3.5 mm, its RMSE sqrt(12.5); the
+  // seed's marker error is the mean of the per-marker RMSEs (every marker the same weight), the mean distance
+  // pools all points.
+  const MarkerTrajectories& truth = s.session.sets.front().markers;
+  MarkerTrajectories keypoints = truth;
+  const int M = keypoints.numMarkers();
+  for (int f = 0; f < keypoints.frames; ++f) {
+    keypoints.point(f, 0).x() += f % 2 == 0 ? 0.003 : 0.004;
+    for (int m = 1; m < M; ++m) keypoints.point(f, m).x() += 0.006;
+  }
+  in.keypoints = &keypoints;
+  // Aim points: the true markers 2 mm up, so the keypoints are off them by hypot(d, 2 mm).
+  MarkerTrajectories aim = truth;
+  for (int f = 0; f < aim.frames; ++f)
+    for (int m = 0; m < M; ++m) aim.point(f, m).z() += 0.002;
+  in.aim_points = &aim;
+  const metrics::Evaluation ev = metrics::evaluate(in);
+  ASSERT_TRUE(ev.keypoints_vs_truth.has_value());
+  const auto& d = *ev.keypoints_vs_truth;
+  const double first_rmse = std::sqrt((9.0 + 16.0) / 2.0);  // frames are 90, half even
+  ASSERT_EQ(s.session.walk.motion.frames % 2, 0);
+  EXPECT_NEAR(d.per_marker.per_keypoint_mm[0].value, 3.5, 1e-9);
+  EXPECT_NEAR(d.per_marker.per_keypoint_rmse_mm[0].value, first_rmse, 1e-9);
+  EXPECT_NEAR(d.per_marker.per_keypoint_rmse_mm[1].value, 6.0, 1e-9);
+  ASSERT_TRUE(d.marker_rmse_mean_mm.valid);
+  EXPECT_EQ(d.marker_rmse_mean_mm.count, static_cast<std::size_t>(M));
+  EXPECT_NEAR(d.marker_rmse_mean_mm.value, (first_rmse + 6.0 * (M - 1)) / M, 1e-9);
+  EXPECT_NEAR(d.distance_mm.mean_abs, (3.5 + 6.0 * (M - 1)) / M, 1e-9);
+  // Against the aim points.
+  ASSERT_TRUE(ev.keypoints_vs_aim.has_value());
+  EXPECT_NEAR(ev.keypoints_vs_aim->per_marker.per_keypoint_rmse_mm[1].value, std::hypot(6.0, 2.0), 1e-9);
+  EXPECT_NEAR(ev.keypoints_vs_aim->distance_mm.max_abs, std::hypot(6.0, 2.0), 1e-9);
+  // The model markers (the true motion's) are 2 mm from the aim points.
+  ASSERT_TRUE(ev.model_markers_aim_distance.has_value());
+  EXPECT_NEAR(ev.model_markers_aim_distance->distance_mm.mean_abs, 2.0, 1e-6);
+  EXPECT_NEAR(ev.model_markers_aim_distance->distance_mm.max_abs, 2.0, 1e-6);
+  // JSON: the seed's figure beside the mean, the aim points under truth.
+  const nlohmann::json j = io::evaluationJson(ev);
+  EXPECT_NEAR(j["truth"]["keypoints"]["marker_rmse_mean_mm"].get<double>(), d.marker_rmse_mean_mm.value, 1e-12);
+  EXPECT_NEAR(j["truth"]["aim_points"]["keypoints"]["distance"]["max_abs_mm"].get<double>(), std::hypot(6.0, 2.0),
+              1e-9);
+}
+
+TEST(Evaluation, GaitCyclesResampleAsAskedFrom101PointsOrTheSeeds100) {
+  // A linear signal x(t) = t at 30 fps over 2 s; cycles from 0.5 s to 1.5 s: sample k of n is at
+  // 0.5 + k / (n - 1) s (both heel strikes included).
+  std::vector<double> signal(60);
+  for (int f = 0; f < 60; ++f) signal[f] = f / 30.0;
+  const auto percent = metrics::gaitCycles(signal, 30.0, {0.5, 1.5});
+  ASSERT_TRUE(percent.valid);
+  ASSERT_EQ(percent.mean.size(), 101u);
+  EXPECT_NEAR(percent.mean[1], 0.51, 1e-12);
+  EXPECT_NEAR(percent.mean[100], 1.5, 1e-12);
+  const auto seed = metrics::gaitCycles(signal, 30.0, {0.5, 1.5}, metrics::GaitCycleOptions::seedResampling());
+  ASSERT_TRUE(seed.valid);
+  ASSERT_EQ(seed.mean.size(), 100u);
+  EXPECT_NEAR(seed.mean[1], 0.5 + 1.0 / 99.0, 1e-12);
+  EXPECT_NEAR(seed.mean[99], 1.5, 1e-12);
 }
 
 TEST(Evaluation, KeypointsAloneAreReprojectedForGc) {
@@ -191,6 +315,16 @@ TEST(Evaluation, InconsistentInputsAreErrors) {
   MarkerTrajectories shorter(5, s.session.sets.front().markers.marker_names, 30.0);
   in.keypoints = &shorter;
   EXPECT_THROW(metrics::evaluate(in), Error);
+  // The same frames at twice the rate: a 60 fps result scored against 30 fps truth.
+  MarkerTrajectories faster = s.session.sets.front().markers;
+  faster.fps = 60.0;
+  in.keypoints = &faster;
+  try {
+    metrics::evaluate(in);
+    ADD_FAILURE() << "a 60 fps result against 30 fps truth was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("60 fps, expected 30"), std::string::npos) << e.what();
+  }
   metrics::EvaluationInputs nothing;
   EXPECT_THROW(metrics::evaluate(nothing), Error);
   metrics::EvaluationInputs no_model = s.selfInputs();

@@ -604,7 +604,7 @@ TEST(SynthObservations, NoiseFreeDetectionsAreTheProjectionsAndNoisyOnesLookLike
   EXPECT_GT(hidden, 0.2 * seen);
   EXPECT_LT(hidden, 0.6 * seen);
 
-  config.observations.noise = true;
+  config.observations = mmc::synth::independentDetector();  // this test's figures are the independent detector's
   const auto noisy = mmc::synth::generateSession(config, {m});
   const auto& n = noisy.sets[0].observations;
   std::vector<double> visible_errors;
@@ -708,8 +708,8 @@ TEST(SynthSession, SameSeedGivesByteIdenticalFilesThatReadBack) {
   mmc::synth::writeSession(b, mmc::synth::generateSession(config, models), models);
   EXPECT_EQ(stages, (std::vector<std::string>{"subject", "gait", "observations movi87", "observations coco17"}));
   const auto files_a = folderContents(a), files_b = folderContents(b);
-  // JSON per camera and frame per set; session, calibration, 3 truth files, 4 files per set.
-  ASSERT_EQ(files_a.size(), 3u * 30u * 2u + 13u);
+  // JSON per camera and frame per set; session, calibration, 3 truth files, 5 files per set (with aim_points.trc).
+  ASSERT_EQ(files_a.size(), 3u * 30u * 2u + 15u);
   ASSERT_EQ(files_a.size(), files_b.size());
   std::uint64_t hash_a = 0, hash_b = 0;
   for (std::size_t i = 0; i < files_a.size(); ++i) {

@@ -8,6 +8,8 @@
 #define MMC_SYNTH_CONFIG_TEST_TOOL 1
 #endif
 
+#include "../test_util.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -41,12 +43,6 @@ void expectContains(const std::string& message, const std::string& fragment) {
   EXPECT_NE(message.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << message;
 }
 
-fs::path freshDirectory(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("mmc_test_synth_config_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 TEST(SynthConfigValidate, DefaultsAndTheirTomlRoundTripAreValid) {
   const SessionConfig defaults;
@@ -213,7 +209,8 @@ TEST(SynthConfigValidate, MessagesGiveTheAllowedRangeAndTheValue) {
 }
 
 TEST(SynthConfigValidate, AFileWithABadValueNamesTheFileSectionKeyAndLine) {
-  const fs::path dir = freshDirectory("file");
+  const mmc::test::TemporaryFolder folder("mmc_test_synth_config_");
+  const fs::path& dir = folder.path();
   const fs::path file = dir / "session.toml";
   std::ofstream(file) << "[session]\nseed = 3\n\n[observations]\nnoise = true\nnoise_dof = 0\n";
   EXPECT_EQ(errorOf([&] { mmc::synth::readSessionConfig(file); }),
@@ -236,7 +233,6 @@ TEST(SynthConfigValidate, AFileWithABadValueNamesTheFileSectionKeyAndLine) {
                  "got 40 px");
   std::ofstream(file) << "[session]\nduration = 0.5\n[rig]\nfps = 1\n";
   expectContains(readError(), "[session] duration (line 2): expected 0");
-  fs::remove_all(dir);
 }
 
 TEST(SynthConfigValidate, GenerateSessionChecksConfigsBuiltInCode) {
@@ -249,7 +245,8 @@ TEST(SynthConfigValidate, GenerateSessionChecksConfigsBuiltInCode) {
 
 #ifdef MMC_SYNTH_CONFIG_TEST_TOOL
 TEST(SynthConfigValidate, ToolRejectsSeedsOutsideTomlIntegersAndBadConfigValues) {
-  const fs::path dir = freshDirectory("tool");
+  const mmc::test::TemporaryFolder folder("mmc_test_synth_config_");
+  const fs::path& dir = folder.path();
   for (const std::string seed : {"-1", "9223372036854775808", "18446744073709551615", "99999999999999999999", "1e3",
                                  "0x10", ""}) {
     std::ostringstream out, err;
@@ -290,7 +287,6 @@ TEST(SynthConfigValidate, ToolRejectsSeedsOutsideTomlIntegersAndBadConfigValues)
   EXPECT_NE(err.str().find(config.string() + ": [observations] noise_dof (line 2): expected > 2"), std::string::npos)
       << err.str();
   EXPECT_FALSE(fs::exists(dir / "s"));
-  fs::remove_all(dir);
 }
 #endif
 

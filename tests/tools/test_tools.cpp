@@ -1,13 +1,12 @@
 // The `mmc` tool's subcommands run in-process: model info on the full-body model, errors and exit codes.
 #include <gtest/gtest.h>
 
+#include "../test_util.hpp"
 #include "commands.hpp"
 
 #include <mmc/io/trc.hpp>
 
 #include <nlohmann/json.hpp>
-
-#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -55,22 +54,12 @@ std::vector<std::string> rowCells(const std::string& text, const std::string& na
   return {};
 }
 
-std::string readFile(const fs::path& path) {
-  std::ifstream file(path);
-  std::stringstream s;
-  s << file.rdbuf();
-  return s.str();
-}
-
-fs::path scratchDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("mmc_test_tools_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+using mmc::test::readFile;
+using mmc::test::TemporaryFolder;
 
 TEST(Tools, ModelInfoFullBodyReportsCoordinatesAndMarkers) {
-  const fs::path json = scratchDir("info") / "model.json";
+  const TemporaryFolder folder("mmc_test_tools_");
+  const fs::path json = folder.file("model.json");
   const Result r = run(runModelInfo, {"mmc model info", kModels + "rajagopal_neck.urdf", "--markers",
                                       kModels + "markers_movi87.toml", "--json", json.string()});
   ASSERT_EQ(r.code, 0) << r.err;
@@ -89,11 +78,24 @@ TEST(Tools, ModelInfoFullBodyReportsCoordinatesAndMarkers) {
     EXPECT_EQ(rowCells(r.out, wrist).back(), "locked") << wrist;
 
   ASSERT_TRUE(fs::exists(json));
-  EXPECT_FALSE(fs::exists(json.string() + ".tmp"));
-  const std::string text = readFile(json);
-  EXPECT_EQ(count(text, "\"index\": "), 40);
-  EXPECT_EQ(count(text, "\"offset\": "), 87);
-  EXPECT_NE(text.find("\"degrees_of_freedom\": {\"coordinates\": 40, \"unlocked\": 36"), std::string::npos);
+  EXPECT_EQ(folder.entries(), std::vector<std::string>{"model.json"});  // no temporary file left
+  const nlohmann::json j = nlohmann::json::parse(readFile(json));
+  ASSERT_EQ(j["coordinates"].size(), 40u);
+  EXPECT_EQ(j["coordinates"][16]["index"], 16);
+  ASSERT_EQ(j["markers"].size(), 87u);
+  EXPECT_EQ(j["markers"][0]["offset"].size(), 3u);
+  EXPECT_EQ(j["degrees_of_freedom"]["coordinates"], 40);
+  EXPECT_EQ(j["degrees_of_freedom"]["unlocked"], 36);
+  // JSON is in SI units: the knee's limits in radians (the table above shows 0 to 120 degrees).
+  int knees = 0;
+  for (const auto& c : j["coordinates"])
+    if (c["name"] == "knee_angle_r") {
+      ++knees;
+      EXPECT_EQ(c["lower"].get<double>(), 0.0);
+      EXPECT_NEAR(c["upper"].get<double>(), 120.0 * 3.14159265358979323846 / 180.0, 1e-4);
+      EXPECT_EQ(c["unit"], "rad");
+    }
+  EXPECT_EQ(knees, 1);
 }
 
 TEST(Tools, ModelInfoThroughTheDispatcher) {
@@ -120,15 +122,15 @@ TEST(Tools, MissingModelFileIsAnErrorNamingIt) {
 }
 
 TEST(Tools, ModelInfoOnAPlainUrdf) {
-  const fs::path urdf = scratchDir("plain") / "two_links.urdf";
-  std::ofstream(urdf) << R"(<robot name="two_links">
+  const TemporaryFolder folder("mmc_test_tools_");
+  const fs::path urdf = folder.write("two_links.urdf", R"(<robot name="two_links">
   <link name="base"/>
   <link name="arm"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
   <joint name="shoulder" type="revolute">
     <parent link="base"/><child link="arm"/><origin xyz="0 0 1" rpy="0 0 0"/><axis xyz="0 1 0"/>
     <limit lower="-1.5707963267948966" upper="0.7853981633974483" effort="1" velocity="1"/>
   </joint>
-</robot>)";
+</robot>)");
   const Result r = run(runModelInfo, {"mmc model info", urdf.string()});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("Model        two_links\n"), std::string::npos) << r.out;
@@ -191,7 +193,8 @@ const std::string kPose2SimSession =
 
 TEST(Tools, TriangulatePose2SimStaticMatchesPose2SimTrc) {
   const std::string trial = kPose2SimSession + "/S00_P00_Participant/S00_P00_T00_StaticTrial";
-  const fs::path out = fs::temp_directory_path() / ("mmc_triangulate_" + std::to_string(::getpid()) + ".trc");
+  const TemporaryFolder folder("mmc_test_tools_");
+  const fs::path out = folder.file("static.trc");
   const Result r = run(runTriangulate, {"mmc triangulate", "--calibration",
                                         kPose2SimSession + "/S00_Calibration/Calib_qualisys.toml", "--keypoints",
                                         trial, "--keypoint-set", "BODY_25B", "--fps", "60", "--method", "dlt",
@@ -216,7 +219,7 @@ TEST(Tools, TriangulatePose2SimStaticMatchesPose2SimTrc) {
   ASSERT_GT(differences_mm.size(), 200u);
   std::nth_element(differences_mm.begin(), differences_mm.begin() + differences_mm.size() / 2, differences_mm.end());
   EXPECT_LT(differences_mm[differences_mm.size() / 2], 0.5);
-  fs::remove(out);
+  fs::remove(out);  // the failed run below must not write it
 
   const Result missing = run(runTriangulate, {"mmc triangulate", "--calibration",
                                               kPose2SimSession + "/S00_Calibration/Calib_qualisys.toml",
@@ -229,7 +232,8 @@ TEST(Tools, TriangulatePose2SimStaticMatchesPose2SimTrc) {
 /// `mmc synth` then `mmc eval`: a noise-free session's truth scores perfectly against itself; the noisy detections'
 /// own triangulation scores with sensible figures; bad input is one error naming what is wrong.
 TEST(Tools, EvalScoresASyntheticSessionsTruthPerfectlyAndItsTriangulationSensibly) {
-  const fs::path dir = scratchDir("eval");
+  const TemporaryFolder folder("mmc_test_tools_");
+  const fs::path& dir = folder.path();
   {
     std::ofstream config(dir / "clean.toml");
     config << "[observations]\nnoise = false\n[second_person]\nenabled = false\n";
@@ -251,7 +255,8 @@ TEST(Tools, EvalScoresASyntheticSessionsTruthPerfectlyAndItsTriangulationSensibl
   EXPECT_EQ(j["truth"]["subject"]["scale_mean_abs_relative_error"].get<double>(), 0.0);
   EXPECT_EQ(j["joint_limits"]["v0"].get<double>(), 0.0);
 
-  // Noisy detections (defaults: Student-t noise, occlusion, a second person, swaps, outliers), triangulated.
+  // Noisy detections (the default, correlated detector: 1-3 cm keypoint bias, AR(1) and Student-t pixel error,
+  // occlusion, a second person, swaps, outliers), triangulated.
   ASSERT_EQ(run(runSynth, {"mmc synth", "--out", noisy, "--duration", "3", "--keypoints", "movi87", "--quiet"}).code, 0);
   const std::string trc = (dir / "noisy.trc").string();
   const Result triangulated = run(runTriangulate, {"mmc triangulate", "--calibration", noisy + "/calibration.toml",
@@ -261,12 +266,19 @@ TEST(Tools, EvalScoresASyntheticSessionsTruthPerfectlyAndItsTriangulationSensibl
   ASSERT_EQ(scored.code, 0) << scored.err;
   const nlohmann::json n = nlohmann::json::parse(readFile(dir / "noisy.json"));
   EXPECT_EQ(n["geometric_consistency"]["source"], "keypoints");
+  // Measured on this session (seed 1, 3 s): GC_5 0.864, median distance 22.6 mm to the true markers (the
+  // detector's bias), 6.85 mm to its aim points. Seeds 1-5 gave GC_5 0.77-0.88, medians 21.3-22.8 mm and
+  // 6.84-7.27 mm (sd 0.6 and 0.2 mm): the bands hold any seed (a gait change acts like one) and fail a doubled
+  // error or a doubled share of GC misses.
   const double gc5 = n["geometric_consistency"]["fraction"]["GC_5"].get<double>();
-  EXPECT_GT(gc5, 0.6);
-  EXPECT_LT(gc5, 0.98);
+  EXPECT_GT(gc5, 0.75);
+  EXPECT_LT(gc5, 0.93);
   const double median = n["truth"]["keypoints"]["distance"]["median_mm"].get<double>();
-  EXPECT_GT(median, 2.0);
-  EXPECT_LT(median, 15.0);
+  EXPECT_GT(median, 19.0);
+  EXPECT_LT(median, 26.0);
+  const double aim_median = n["truth"]["aim_points"]["keypoints"]["distance"]["median_mm"].get<double>();
+  EXPECT_GT(aim_median, 5.5);
+  EXPECT_LT(aim_median, 8.5);
   EXPECT_TRUE(n.find("marker_error") == n.end());  // no motion: no model markers to compare the keypoints with
 
   // Bad input: one error naming the file or option, exit 1.
@@ -295,7 +307,6 @@ TEST(Tools, EvalScoresASyntheticSessionsTruthPerfectlyAndItsTriangulationSensibl
   const Result short_markers = run(runEval, {"mmc eval", "--truth", clean, "--markers", trc});
   EXPECT_EQ(short_markers.code, 1);
   EXPECT_NE(short_markers.err.find("noisy.trc"), std::string::npos) << short_markers.err;
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -1,9 +1,11 @@
 // metrics::Evaluation as JSON (what `mmc eval --json` writes): every number of the report, with its units in the key
-// names (_mm, _m, _s, _deg, _px); NaN and undefined values are null.
+// names (_mm, _m, _s, _deg, _px); NaN and undefined values are null. "pose_noise" is the seed's RMS definition,
+// "pose_noise_mean_square" the mean-square one; "marker_rmse_mean_mm" is the marker error as the seed reports it.
 #pragma once
 
 #include <mmc/core/version.hpp>
 #include <mmc/io/atomic_file.hpp>
+#include <mmc/io/json.hpp>
 #include <mmc/metrics/evaluation.hpp>
 
 #include <nlohmann/json.hpp>
@@ -18,7 +20,7 @@ namespace mmc::io {
 
 namespace detail {
 
-inline nlohmann::json number(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+inline nlohmann::json number(double x) { return jsonNumber(x); }
 
 inline nlohmann::json numbers(const std::vector<double>& xs) {
   nlohmann::json a = nlohmann::json::array();
@@ -41,8 +43,12 @@ inline nlohmann::json distances(const metrics::DistanceSummary& d) {
   nlohmann::json per = nlohmann::json::object();
   for (std::size_t k = 0; k < d.per_marker.keypoint_names.size(); ++k)
     per[d.per_marker.keypoint_names[k]] = {{"mean_mm", statistic(d.per_marker.per_keypoint_mm[k])},
+                                          {"rmse_mm", statistic(d.per_marker.per_keypoint_rmse_mm[k])},
                                           {"points", d.per_marker.per_keypoint_mm[k].count}};
-  return {{"distance", summary(d.distance_mm, "_mm")}, {"points_skipped", d.per_marker.skipped}, {"per_marker", per}};
+  return {{"distance", summary(d.distance_mm, "_mm")},
+          {"marker_rmse_mean_mm", statistic(d.marker_rmse_mean_mm)},
+          {"points_skipped", d.per_marker.skipped},
+          {"per_marker", per}};
 }
 
 inline nlohmann::json limits(const metrics::LimitViolations& v) {
@@ -111,8 +117,9 @@ inline nlohmann::json evaluationJson(const metrics::Evaluation& ev) {
   if (ev.marker_error) j["marker_error"] = distances(*ev.marker_error);
   if (ev.limits) j["joint_limits"] = limits(*ev.limits);
   if (ev.limits_seed) j["joint_limits_seed"] = limits(*ev.limits_seed);
-  if (ev.pose_noise) j["pose_noise"] = poseNoise(*ev.pose_noise, "rad2_per_frame");
-  if (ev.pose_noise_seed) j["pose_noise_seed"] = poseNoise(*ev.pose_noise_seed, "rms_per_frame");
+  // Pose noise: the seed's RMS (comparable with the paper's 0.047) under the plain name, the mean square after.
+  if (ev.pose_noise_seed) j["pose_noise"] = poseNoise(*ev.pose_noise_seed, "rms_per_frame");
+  if (ev.pose_noise) j["pose_noise_mean_square"] = poseNoise(*ev.pose_noise, "rad2_per_frame");
   nlohmann::json truth = nlohmann::json::object();
   if (ev.joint_angles) {
     nlohmann::json per = nlohmann::json::object();
@@ -124,6 +131,12 @@ inline nlohmann::json evaluationJson(const metrics::Evaluation& ev) {
   }
   if (ev.model_markers_truth_distance) truth["model_markers"] = distances(*ev.model_markers_truth_distance);
   if (ev.keypoints_vs_truth) truth["keypoints"] = distances(*ev.keypoints_vs_truth);
+  if (ev.model_markers_aim_distance || ev.keypoints_vs_aim) {
+    nlohmann::json aim = nlohmann::json::object();
+    if (ev.model_markers_aim_distance) aim["model_markers"] = distances(*ev.model_markers_aim_distance);
+    if (ev.keypoints_vs_aim) aim["keypoints"] = distances(*ev.keypoints_vs_aim);
+    truth["aim_points"] = aim;
+  }
   if (ev.subject) {
     nlohmann::json groups = nlohmann::json::object(), markers = nlohmann::json::object();
     for (std::size_t g = 0; g < ev.subject->scale_group_names.size(); ++g) {
@@ -138,7 +151,8 @@ inline nlohmann::json evaluationJson(const metrics::Evaluation& ev) {
                         {"offset_error_mm", markers}};
   }
   if (ev.true_limits) truth["joint_limits"] = limits(*ev.true_limits);
-  if (ev.true_pose_noise) truth["pose_noise"] = poseNoise(*ev.true_pose_noise, "rad2_per_frame");
+  if (ev.true_pose_noise_seed) truth["pose_noise"] = poseNoise(*ev.true_pose_noise_seed, "rms_per_frame");
+  if (ev.true_pose_noise) truth["pose_noise_mean_square"] = poseNoise(*ev.true_pose_noise, "rad2_per_frame");
   if (!truth.empty()) j["truth"] = truth;
   if (!ev.gait.empty()) {
     nlohmann::json gait = nlohmann::json::array();

@@ -6,6 +6,8 @@
 #include <mmc/core/keypoint_set.hpp>
 #include <mmc/kinematics/model.hpp>
 
+#include <mmc/io/toml.hpp>
+
 #include <toml++/toml.h>
 
 #include <cmath>
@@ -62,14 +64,7 @@ struct ModelConfig {
 
 namespace detail {
 
-inline toml::table parseTomlFile(const std::string& path) {
-  check(std::filesystem::exists(path), path, "cannot open the file");
-  try {
-    return toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    throw Error(path, str("line ", e.source().begin.line, ": ", e.description()));
-  }
-}
+using io::parseTomlFile;  // io/toml.hpp
 
 inline std::string requireString(const toml::table& t, const std::string& key, const std::string& path,
                                  const std::string& element) {

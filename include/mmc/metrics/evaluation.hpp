@@ -31,8 +31,9 @@ namespace mmc::metrics {
 
 /// What is evaluated and what it is compared with. Every pointer is optional (nullptr: absent) and must outlive
 /// evaluate(); each part of the report is computed when its inputs are there, and `Evaluation::notes` says which
-/// parts were left out and why. Frames are paired by index: all sequences must have the same number of frames
-/// (mmc::Error otherwise), as when the result was reconstructed from the same detections.
+/// parts were left out and why. Frames are paired by index: all sequences must have the same number of frames and
+/// the same rate (within 1e-6, sameFrameRate(); mmc::Error otherwise), as when the result was reconstructed from the
+/// same detections.
 struct EvaluationInputs {
   /// The model the motion is of, carrying the markers the keypoints correspond to (names as the keypoints, or the
   /// keypoint_to_marker map). Needed for anything about a motion or a subject.
@@ -47,6 +48,9 @@ struct EvaluationInputs {
   // Truth and references.
   const Motion* true_motion = nullptr;
   const MarkerTrajectories* true_markers = nullptr;  ///< true marker positions (m, world)
+  /// The points the detector aimed at (m, world; a synthetic session's truth/aim_points.trc): the true keypoints
+  /// moved by the detector's bias, so that a reconstruction's own error is told apart from the detector's.
+  const MarkerTrajectories* aim_points = nullptr;
   const Subject* true_subject = nullptr;
   /// Reference footfalls (a walkway file), sorted by heel strike, with their directions set
   /// (setDirectionsFromHeels()).
@@ -78,7 +82,10 @@ struct EvaluationOptions {
 /// finite and both confidences are > 0.
 struct DistanceSummary {
   ErrorSummary distance_mm;  ///< mean_abs = mean distance, rmse, median, p95_abs, max_abs (mm)
-  MarkerError per_marker;    ///< mean distance per marker (mm), as markerError()
+  MarkerError per_marker;    ///< mean distance and RMSE per marker (mm), as markerError()
+  /// The marker error as the published pipeline reports it (nimblephysics): each marker's RMSE over its frames,
+  /// then the mean over markers (per_marker.mean_marker_rmse_mm; every marker weighs the same).
+  Statistic marker_rmse_mean_mm;
   std::vector<std::pair<std::string, double>> worst;  ///< the markers of largest mean distance, largest first
 };
 
@@ -110,8 +117,8 @@ struct CycleEvaluation {
   std::optional<GaitCycles> truth;
   std::string unit = "deg";      ///< of the two figures below: "deg" for rotations, "mm" for translations
   double range_deg = kNaN;       ///< max - min of the mean cycle (`unit`)
-  /// RMSE between the mean cycles (101 samples) of the result and the truth, both between the reference heel
-  /// strikes (so it measures the angles, not the events; `unit`).
+  /// RMSE between the mean cycles (EvaluationOptions::cycles.samples each, 101 by default) of the result and the
+  /// truth, both between the reference heel strikes (so it measures the angles, not the events; `unit`).
   double mean_rmse_deg = kNaN;
 };
 
@@ -126,13 +133,17 @@ struct Evaluation {
   /// Marker error: keypoints vs the model markers (needs both a motion and keypoints).
   std::optional<DistanceSummary> marker_error;
   std::optional<LimitViolations> limits, limits_seed;  ///< of the result's motion (range / seed definitions)
-  std::optional<PoseNoise> pose_noise, pose_noise_seed;
+  /// Pose noise, the headline first: the seed's RMS of frame-to-frame differences of the unwrapped coordinates
+  /// (poseNoiseSeed(), comparable with the paper's 0.047), then the mean-square variant (poseNoise(), rad^2).
+  std::optional<PoseNoise> pose_noise_seed, pose_noise;
   std::optional<LimitViolations> true_limits;   ///< the same of the true motion, for reference
-  std::optional<PoseNoise> true_pose_noise;
+  std::optional<PoseNoise> true_pose_noise_seed, true_pose_noise;
   std::optional<JointAngleErrors> joint_angles;  ///< motion vs true motion
   std::optional<MarkerPositionErrors> model_markers_vs_truth;  ///< the model's markers vs the true markers (RMSE)
   std::optional<DistanceSummary> model_markers_truth_distance;
   std::optional<DistanceSummary> keypoints_vs_truth;            ///< 3D keypoints vs the true markers
+  /// The same against the detector's aim points (EvaluationInputs::aim_points).
+  std::optional<DistanceSummary> model_markers_aim_distance, keypoints_vs_aim;
   std::optional<SubjectErrors> subject;
   std::vector<GaitEvaluation> gait;  ///< the result's (model markers or keypoints) first, then the truth's
   std::vector<CycleEvaluation> cycles;
@@ -158,6 +169,7 @@ inline DistanceSummary distanceSummary(const MarkerTrajectories& a, const Marker
         distances.push_back(1000.0 * (p - q).norm());
     }
   s.distance_mm = summarizeErrors(distances);
+  s.marker_rmse_mean_mm = s.per_marker.mean_marker_rmse_mm;
   for (std::size_t k = 0; k < s.per_marker.keypoint_names.size(); ++k)
     if (s.per_marker.per_keypoint_mm[k].valid)
       s.worst.emplace_back(s.per_marker.keypoint_names[k], s.per_marker.per_keypoint_mm[k].value);
@@ -234,6 +246,7 @@ inline Evaluation evaluate(const EvaluationInputs& in, const EvaluationOptions& 
       return;
     }
     check(frames == ev.frames, where, what, ": ", frames, " frames, expected ", ev.frames, " (as the result)");
+    check(sameFrameRate(fps, ev.fps), where, what, ": ", fps, " fps, expected ", ev.fps, " (as the result)");
   };
   check(in.motion || in.keypoints, where, "nothing to evaluate: expected a motion or 3D keypoints");
   if (in.motion) adopt(in.motion->frames, in.motion->fps, "the motion");
@@ -241,6 +254,7 @@ inline Evaluation evaluate(const EvaluationInputs& in, const EvaluationOptions& 
   if (in.detections) adopt(in.detections->frames, in.detections->fps, "the detections");
   if (in.true_motion) adopt(in.true_motion->frames, in.true_motion->fps, "the true motion");
   if (in.true_markers) adopt(in.true_markers->frames, in.true_markers->fps, "the true markers");
+  if (in.aim_points) adopt(in.aim_points->frames, in.aim_points->fps, "the aim points");
   check((!in.motion && !in.true_motion && !in.subject) || in.model, where,
         "a motion or subject needs the model it is of");
 
@@ -252,11 +266,12 @@ inline Evaluation evaluate(const EvaluationInputs& in, const EvaluationOptions& 
     if (!in.subject) ev.notes.push_back("no subject: the model markers are the unscaled model's");
     ev.limits = limitViolations(*in.model, *in.motion, base);
     ev.limits_seed = limitViolationsSeed(*in.model, *in.motion, base);
-    ev.pose_noise = poseNoise(*in.motion, *in.model);
     ev.pose_noise_seed = poseNoiseSeed(*in.motion);
+    ev.pose_noise = poseNoise(*in.motion, *in.model);
   }
   if (in.true_motion) {
     ev.true_limits = limitViolations(*in.model, *in.true_motion, base);
+    ev.true_pose_noise_seed = poseNoiseSeed(*in.true_motion);
     ev.true_pose_noise = poseNoise(*in.true_motion, *in.model);
   }
 
@@ -290,6 +305,13 @@ inline Evaluation evaluate(const EvaluationInputs& in, const EvaluationOptions& 
     if (in.keypoints)
       ev.keypoints_vs_truth =
           detail::distanceSummary(*in.keypoints, *in.true_markers, in.keypoint_to_marker, options.worst_keypoints);
+  }
+  if (in.aim_points) {
+    if (model_markers)
+      ev.model_markers_aim_distance =
+          detail::distanceSummary(*in.aim_points, *model_markers, in.keypoint_to_marker, options.worst_keypoints);
+    if (in.keypoints)
+      ev.keypoints_vs_aim = detail::distanceSummary(*in.keypoints, *in.aim_points, {}, options.worst_keypoints);
   }
   if (in.subject && in.true_subject) ev.subject = subjectErrors(*in.subject, *in.true_subject);
 

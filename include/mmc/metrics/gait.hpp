@@ -485,10 +485,22 @@ inline WalkwayComparison compareWithWalkway(const std::vector<Footfall>& measure
 
 /// Options of gaitCycles().
 struct GaitCycleOptions {
-  int samples = 101;  ///< 0 %, 1 %, ..., 100 % of the cycle
+  /// Points per cycle, both heel strikes included. 101 (the default) puts a sample on every whole per cent, 0 %,
+  /// 1 %, ..., 100 %, as gait-lab reports and normative curves are tabulated (so curves compare sample for sample
+  /// and the 100 % point is the next cycle's 0 %). The published pipeline resamples to 100 points between first
+  /// contacts (seedResampling(): steps of 100 / 99 %); both cover the same interval, so the mean curves differ
+  /// only by where they are sampled.
+  int samples = 101;
   /// Cycles longer than this (s) are left out (a missed heel strike would otherwise join two cycles); no limit by
   /// default.
   double max_cycle_s = std::numeric_limits<double>::infinity();
+
+  /// The published pipeline's resampling: 100 points from one first contact to the next.
+  static GaitCycleOptions seedResampling() {
+    GaitCycleOptions o;
+    o.samples = 100;
+    return o;
+  }
 };
 
 /// A signal over gait cycles, each normalised to `samples` points from one heel strike to the next of the same foot.

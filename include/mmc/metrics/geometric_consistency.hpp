@@ -2,6 +2,7 @@
 #pragma once
 
 #include <mmc/camera/camera.hpp>
+#include <mmc/camera/valid_projection.hpp>
 #include <mmc/core/types.hpp>
 #include <mmc/metrics/common.hpp>
 
@@ -30,7 +31,8 @@ struct GeometricConsistency {
   std::vector<double> fraction;     ///< per threshold; NaN when detections == 0
   std::size_t detections = 0;       ///< confident detections of keypoints that have a model marker (denominator)
   /// Of those, the ones counted as misses at every d because no reprojection exists: the model marker is NaN or
-  /// not in front of the camera (Camera::project is false), or the detection's (u, v) is not finite.
+  /// not in front of the camera or beyond the fold of its distortion (projectValid() is false: such a marker is
+  /// not seen where it projects), or the detection's (u, v) is not finite.
   std::size_t unprojectable = 0;
   std::size_t keypoints_matched = 0;  ///< keypoints that have a model marker
   bool valid = false;                 ///< detections > 0
@@ -76,7 +78,7 @@ inline GeometricConsistency geometricConsistency(const CameraRig& rig, const Det
         const Eigen::Vector2d observed(detections.u(f, c, k), detections.v(f, c, k));
         const Eigen::Vector3d p_in_world = model_markers.point(f, m);
         Eigen::Vector2d uv;
-        if (!observed.allFinite() || !p_in_world.allFinite() || !cameras[c]->project(p_in_world, uv)) {
+        if (!observed.allFinite() || !p_in_world.allFinite() || !projectValid(*cameras[c], p_in_world, uv)) {
           ++result.unprojectable;
           continue;
         }

@@ -6,7 +6,9 @@
 //   [rig]           cameras, image_width, image_height, pixel_size, fps, k1_at_4mm4, principal_point_sd, mount_jitter
 //   [subject]       sex, female_fraction, stature, stature_min, stature_max, mass, proportion_variation, ...
 //   [gait]          speed, cadence, stride_length, step_width, stance_fraction, impairment, affected_side, ...
-//   [observations]  noise, noise_scale, noise_dof, occluded_noise_factor, confidences, outlier and swap rates, ...
+//   [observations]  preset (correlated / independent, applied first), noise, noise_scale, noise_dof, the correlated
+//                   error, keypoint bias and confidence coupling, occluded_noise_factor, confidences, outlier and
+//                   swap rates, ...
 //   [second_person] enabled, speed, start, end; [second_person.subject], [second_person.gait] as above
 //
 // A top-level [result] table (what writeSession() records about the generated session) is ignored, so a session's
@@ -15,7 +17,7 @@
 #pragma once
 
 #include <mmc/core/error.hpp>
-#include <mmc/io/calibration_toml.hpp>
+#include <mmc/io/toml.hpp>
 #include <mmc/synth/world.hpp>
 
 #include <toml++/toml.h>
@@ -53,7 +55,7 @@ inline TomlField number(const std::string& key, double& value) {
               throw Error(nodeWhere(where, key, node), "expected a number");
             }
           },
-          [&value] { return io::detail::tomlNumber(value); }};
+          [&value] { return io::tomlNumber(value); }};
 }
 inline TomlField integer(const std::string& key, int& value) {
   return {key,
@@ -89,7 +91,7 @@ inline TomlField text(const std::string& key, std::string& value) {
             check(s != nullptr, nodeWhere(where, key, node), "expected a string");
             value = s->get();
           },
-          [&value] { return io::detail::tomlString(value); }};
+          [&value] { return io::tomlString(value); }};
 }
 inline TomlField textList(const std::string& key, std::vector<std::string>& value) {
   return {key,
@@ -105,7 +107,7 @@ inline TomlField textList(const std::string& key, std::vector<std::string>& valu
           },
           [&value] {
             std::string out = "[";
-            for (std::size_t i = 0; i < value.size(); ++i) out += (i ? ", " : "") + io::detail::tomlString(value[i]);
+            for (std::size_t i = 0; i < value.size(); ++i) out += (i ? ", " : "") + io::tomlString(value[i]);
             return out + "]";
           }};
 }
@@ -124,7 +126,7 @@ inline TomlField point2(const std::string& key, Eigen::Vector2d& value) {
                 throw Error(nodeWhere(where, key, node), "expected an array of 2 numbers");
             }
           },
-          [&value] { return "[" + io::detail::tomlNumber(value.x()) + ", " + io::detail::tomlNumber(value.y()) + "]"; }};
+          [&value] { return "[" + io::tomlNumber(value.x()) + ", " + io::tomlNumber(value.y()) + "]"; }};
 }
 inline TomlField impairment(const std::string& key, Impairment& value) {
   return {key,
@@ -137,7 +139,7 @@ inline TomlField impairment(const std::string& key, Impairment& value) {
               throw Error(nodeWhere(where, key, node), e.what());
             }
           },
-          [&value] { return io::detail::tomlString(toString(value)); }};
+          [&value] { return io::tomlString(toString(value)); }};
 }
 inline TomlField side(const std::string& key, Side& value) {
   return {key,
@@ -147,7 +149,7 @@ inline TomlField side(const std::string& key, Side& value) {
                   "expected \"right\" or \"left\"");
             value = s->get() == "right" ? Side::Right : Side::Left;
           },
-          [&value] { return io::detail::tomlString(toString(value)); }};
+          [&value] { return io::tomlString(toString(value)); }};
 }
 
 inline std::vector<TomlField> subjectFields(SubjectConfig& c) {
@@ -204,6 +206,11 @@ inline std::vector<TomlSection> sessionSections(SessionConfig& c) {
                {boolean("noise", o.noise),
                 number("noise_scale", o.noise_scale),
                 number("noise_dof", o.noise_dof),
+                number("correlated_noise_px", o.correlated_noise_px),
+                number("noise_correlation_time", o.noise_correlation_time),
+                number("keypoint_bias_min", o.keypoint_bias_min),
+                number("keypoint_bias_max", o.keypoint_bias_max),
+                number("confidence_error_scale", o.confidence_error_scale),
                 number("occluded_noise_factor", o.occluded_noise_factor),
                 number("visible_confidence", o.visible_confidence),
                 number("visible_confidence_sd", o.visible_confidence_sd),
@@ -275,6 +282,19 @@ inline SessionConfig sessionConfigFromToml(const toml::table& root, const std::s
               if (s2.name == std::string("second_person.") + sub) detail::readSection(*t, s2, where, {});
           }
         }
+      } else if (key == "observations") {
+        // A detector preset sets every observation knob first; the other keys then override it.
+        if (const toml::node* preset = table->get("preset")) {
+          const auto* name = preset->as_string();
+          const std::string at = str(where, ": [observations] preset (line ", preset->source().begin.line, ")");
+          check(name != nullptr, at, "expected a string (correlated or independent)");
+          try {
+            config.observations = detectorPreset(name->get());
+          } catch (const Error& e) {
+            throw Error(at, e.what());
+          }
+        }
+        detail::readSection(*table, section, where, {"preset"});
       } else {
         detail::readSection(*table, section, where, {});
       }
@@ -305,7 +325,7 @@ inline SessionConfig sessionConfigFromToml(const toml::table& root, const std::s
 
 /// Reads a session configuration file (see sessionConfigFromToml()); errors name the file.
 inline SessionConfig readSessionConfig(const std::filesystem::path& file) {
-  return sessionConfigFromToml(io::detail::parseTomlFile(file), file.string());
+  return sessionConfigFromToml(io::parseTomlFile(file), file.string());
 }
 
 /// The TOML text of a configuration: every section and key, in the order above, numbers in their shortest exact

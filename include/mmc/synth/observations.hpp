@@ -1,7 +1,8 @@
 // Synthetic 2D detections: the true markers of people projected into every camera with the camera's own model,
-// with pose-estimator-like noise (heavy-tailed), confidences that drop where the body occludes itself or another
-// person (capsules around the segments), nothing outside the image, a second person who is sometimes taken for the
-// subject, and rare gross errors. Deterministic for a seed.
+// with the errors of a real pose estimator: a systematic per-keypoint bias on the body, pixel error that is
+// correlated over time and heavy-tailed, confidences that fall as the error grows and drop where the body occludes
+// itself or another person (capsules around the segments), nothing outside the image, a second person who is
+// sometimes taken for the subject, and rare gross errors. Deterministic for a seed.
 #pragma once
 
 #include <mmc/camera/camera.hpp>
@@ -25,17 +26,47 @@
 
 namespace mmc::synth {
 
-/// Every knob of the observation model. Pixel noise is a bivariate Student-t: scale `noise_scale` px and
-/// `noise_dof` degrees of freedom (nu = 4: a few per cent of detections several scales off, as pose estimators
-/// give, where a Gaussian would give almost none). The allowed range follows each knob (validate() in world.hpp
-/// checks them); every probability is in [0, 1].
+/// Every knob of the observation model (the 2D detector). A detection of keypoint k in a view is the projection of
+/// the point the detector aims at (the true marker moved by k's bias on its body), plus pixel error, in pixels:
+///   uv = project(aim_k) + f_occ (e_k(t) + w),
+/// where e_k(t) is a first-order autoregressive (AR(1)) Gaussian per camera, person and keypoint with stationary sd
+/// `correlated_noise_px` per axis and correlation time `noise_correlation_time` (rho = exp(-1 / (fps tau)) per
+/// frame), w a bivariate Student-t (scale `noise_scale`, `noise_dof` degrees of freedom) drawn afresh each frame,
+/// and f_occ = `occluded_noise_factor` for occluded keypoints (1 otherwise). The confidence is a draw around the
+/// visible / occluded mean, times 1 / (1 + (|f_occ (e + w)| / confidence_error_scale)^2): it falls as the random
+/// error grows (the bias is the detector's belief, not a doubt, so it does not lower the confidence).
+///
+/// Defaults (the "correlated" preset) and why:
+/// - bias 1-3 cm (uniform magnitude, uniform direction, in the keypoint's body frame, per subject and keypoint, the
+///   same in every camera): dense surface keypoints of a learned detector sit a consistent 1-3 cm off where a
+///   marker would be placed (the offsets the published pipeline's marker fitting absorbs; its reported marker
+///   error is 18.7 mm);
+/// - correlated error 2 px per axis with tau = 0.2 s (6 frames at 30 fps): consecutive frames are nearly the same
+///   image, so a detector errs the same way until the limb's appearance changes, which at walking speed is a
+///   fraction of a step (0.5-0.6 s); 0.1-0.3 s is the range asked of the instrument;
+/// - white Student-t 1 px, nu = 4: the per-frame jitter and the heavy tail (a few per cent several px off);
+///   with the correlated part the total sd per axis is sqrt(2^2 + 1^2 x 4 / 2) = 2.45 px (the "independent" preset:
+///   2.83 px, all white);
+/// - confidence_error_scale 8 px: a typical error (2-3 px) keeps ~90 % of the drawn confidence, an 8 px error
+///   halves it, 16 px leaves a fifth (gross outliers and left/right swaps keep their confidences: a detector's
+///   confident mistakes).
+/// The "independent" preset (independentDetector()) is the detector of the first synthetic sessions: white
+/// Student-t 2 px, no bias, no correlation, confidence independent of the error.
+/// The allowed range follows each knob (validate() in world.hpp checks them); every probability is in [0, 1].
 struct ObservationConfig {
-  bool noise = true;                   ///< false: exact projections, no outliers, swaps or dropouts (for checks)
-  double noise_scale = 2.0;            ///< px, 0-100, scale of the Student-t of visible keypoints
+  /// false: exact projections of the true markers (no bias, no noise, no outliers, swaps or dropouts; for checks).
+  bool noise = true;
+  double noise_scale = 1.0;            ///< px, 0-100, scale of the white Student-t of visible keypoints
   /// nu of the Student-t, > 2: finite variance (noise_scale^2 nu / (nu - 2) per axis); large nu approaches a
   /// Gaussian. (nu <= 2 has unbounded variance; nu <= 0 is no distribution and would give NaN keypoints.)
   double noise_dof = 4.0;
-  double occluded_noise_factor = 3.0;  ///< 1-20; occluded keypoints are guessed: noise scale x this
+  double correlated_noise_px = 2.0;    ///< px, 0-100, stationary sd per axis of the AR(1) error (0: none)
+  double noise_correlation_time = 0.2; ///< s, 0-10, correlation time tau of the AR(1) error (0: white)
+  double keypoint_bias_min = 0.01;     ///< m, 0-0.1, smallest magnitude of a keypoint's bias on its body
+  double keypoint_bias_max = 0.03;     ///< m, keypoint_bias_min-0.1, largest magnitude
+  /// px, 0 (confidence independent of the error) or 0.5-1000: the error at which the confidence is halved.
+  double confidence_error_scale = 8.0;
+  double occluded_noise_factor = 3.0;  ///< 1-20; occluded keypoints are guessed: pixel error x this
   double visible_confidence = 0.90;    ///< 0.5-1, mean confidence of a visible keypoint (sd below, clamped to 0.5-1)
   double visible_confidence_sd = 0.05;   ///< 0-0.5
   double occluded_confidence = 0.35;   ///< 0.05-0.7, mean confidence of an occluded keypoint (clamped to 0.05-0.7)
@@ -56,6 +87,35 @@ struct ObservationConfig {
   double capsule_radius_scale = 1.0;   ///< 0-3, scales every body capsule's radius (0: nothing is occluded)
 };
 
+/// The default detector: biased, temporally correlated, confidence falling with the error (ObservationConfig{}).
+inline ObservationConfig correlatedDetector() { return ObservationConfig{}; }
+
+/// The detector of the first synthetic sessions: white bivariate Student-t pixel noise (scale 2 px, nu 4)
+/// independent between frames, no bias (it aims at the true markers), confidence independent of the error. Its
+/// sessions are the ones written before the correlated detector, draw for draw.
+inline ObservationConfig independentDetector() {
+  ObservationConfig c;
+  c.noise_scale = 2.0;
+  c.correlated_noise_px = 0.0;
+  c.noise_correlation_time = 0.0;
+  c.keypoint_bias_min = c.keypoint_bias_max = 0.0;
+  c.confidence_error_scale = 0.0;
+  return c;
+}
+
+/// The detector presets by name: "correlated" (the default) and "independent".
+inline const std::vector<std::string>& detectorPresetNames() {
+  static const std::vector<std::string> names = {"correlated", "independent"};
+  return names;
+}
+
+/// A preset by name (detectorPresetNames()); mmc::Error for another name.
+inline ObservationConfig detectorPreset(const std::string& name) {
+  if (name == "correlated") return correlatedDetector();
+  if (name == "independent") return independentDetector();
+  throw Error("detectorPreset", str("unknown detector preset '", name, "' (expected correlated or independent)"));
+}
+
 /// One person in the scene: the model (with the markers of the keypoint set), their body and their motion.
 struct ScenePerson {
   const kinematics::Model<double>* model = nullptr;
@@ -75,6 +135,12 @@ struct Observations {
   std::vector<std::uint8_t> occluded;
   /// The subject's true keypoints (world, m): frames x keypoints; NaN for keypoints without a model marker.
   MarkerTrajectories truth;
+  /// The points the detector aims at (world, m): each true keypoint moved by its bias on its body
+  /// (keypoint_bias); frames x keypoints, NaN for keypoints without a model marker. Equal to `truth` without bias.
+  MarkerTrajectories aim;
+  /// The subject's bias per keypoint (3 x keypoints): a physical offset (m) in the frame of the body that carries
+  /// the keypoint's marker, added after scaling; zero without bias or without a marker.
+  Eigen::Matrix3Xd keypoint_bias;
 };
 
 /// A capsule around a body segment: the points within `radius` of the segment a-b (world, m).
@@ -236,6 +302,7 @@ inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, 
   obs.identity_swapped.assign(static_cast<std::size_t>(frames) * num_cameras, 0);
   obs.occluded.assign(static_cast<std::size_t>(frames) * num_cameras * K, 0);
   obs.truth = MarkerTrajectories(frames, keypoints.names, fps);
+  obs.aim = MarkerTrajectories(frames, keypoints.names, fps);
 
   const int num_people = second ? 2 : 1;
   const ScenePerson* persons[2] = {&subject, second};
@@ -251,16 +318,41 @@ inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, 
     for (int k = 0; k < K; ++k) marker_of[p][k] = model.findMarker(keypoints.names[k]);
     data.emplace_back(model);
   }
-  // Independent streams: noise per camera and person, swaps per camera.
-  std::vector<Random> noise;
+  // Each keypoint's bias on its body, per person (the same in every camera): a uniform direction and a magnitude
+  // uniform in [keypoint_bias_min, keypoint_bias_max]; drawn for every keypoint whatever the settings.
+  const bool biased = config.noise && config.keypoint_bias_max > 0.0;
+  std::vector<Eigen::Matrix3Xd> bias(num_people, Eigen::Matrix3Xd::Zero(3, K));
+  for (int p = 0; p < num_people; ++p) {
+    Random rng(streamSeed(seed, str("detector/bias/", p)));
+    for (int k = 0; k < K; ++k) {
+      Eigen::Vector3d direction;
+      rng.normals(direction.data(), 3);
+      const double magnitude = rng.uniform(config.keypoint_bias_min, config.keypoint_bias_max);
+      if (biased && marker_of[p][k] >= 0 && direction.norm() > 0.0) bias[p].col(k) = magnitude * direction.normalized();
+    }
+  }
+  obs.keypoint_bias = bias[0];
+  // Independent streams: white noise per camera and person, the AR(1) innovations per camera and person (their own
+  // streams, so the white noise is the same whatever the correlated part), swaps per camera.
+  std::vector<Random> noise, drift;
   std::vector<Random> swaps;
   for (int c = 0; c < num_cameras; ++c) {
-    for (int p = 0; p < num_people; ++p) noise.emplace_back(streamSeed(seed, str("observe/", camera_names[c], "/", p)));
+    for (int p = 0; p < num_people; ++p) {
+      noise.emplace_back(streamSeed(seed, str("observe/", camera_names[c], "/", p)));
+      drift.emplace_back(streamSeed(seed, str("detector/", camera_names[c], "/", p)));
+    }
     swaps.emplace_back(streamSeed(seed, str("identity/", camera_names[c])));
   }
+  // The AR(1) state per camera and person: K x 2 pixel errors, stationary from the first frame.
+  const double rho = config.noise_correlation_time > 0.0 ? std::exp(-1.0 / (fps * config.noise_correlation_time)) : 0.0;
+  const double innovation = std::sqrt(std::max(0.0, 1.0 - rho * rho));
+  const double drift_sd = config.noise ? config.correlated_noise_px : 0.0;
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>> drift_state(
+      static_cast<std::size_t>(num_cameras) * num_people,
+      Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>::Zero(K, 2));
   std::vector<int> swap_left(num_cameras, 0);
 
-  std::vector<Eigen::Matrix3Xd> world(num_people);
+  std::vector<Eigen::Matrix3Xd> world(num_people), aim(num_people, Eigen::Matrix3Xd::Zero(3, K));
   std::vector<Capsule> capsules;
   std::vector<detail::ViewProjection> views(num_people);
   for (int f = 0; f < frames; ++f) {
@@ -271,6 +363,12 @@ inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, 
       kinematics::computeMarkers(model, data[p], q, persons[p]->body->group_scales.data(),
                                  persons[p]->body->marker_offsets.data());
       world[p] = data[p].marker_positions;
+      for (int k = 0; k < K; ++k) {
+        const int m = marker_of[p][k];
+        if (m < 0) continue;
+        aim[p].col(k) = world[p].col(m);
+        if (biased) aim[p].col(k) += data[p].world_from_body[model.marker(m).body].R * bias[p].col(k);
+      }
       appendCapsules(model, data[p], p, config.capsule_radius_scale, capsules);
     }
     for (int k = 0; k < K; ++k) {
@@ -278,6 +376,8 @@ inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, 
       if (m < 0) continue;
       obs.truth.point(f, k) = world[0].col(m);
       obs.truth.pointConfidence(f, k) = 1.0;
+      obs.aim.point(f, k) = aim[0].col(k);
+      obs.aim.pointConfidence(f, k) = 1.0;
     }
     for (int c = 0; c < num_cameras; ++c) {
       const Camera& camera = rig[c];
@@ -286,6 +386,19 @@ inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, 
       std::vector<bool> is_detected(num_people, false);
       for (int p = 0; p < num_people; ++p) {
         Random& rng = noise[static_cast<std::size_t>(c) * num_people + p];
+        // The correlated error advances every frame for every keypoint, seen or not.
+        Random& drift_rng = drift[static_cast<std::size_t>(c) * num_people + p];
+        auto& e = drift_state[static_cast<std::size_t>(c) * num_people + p];
+        for (int k = 0; k < K; ++k) {
+          const double z1 = drift_rng.normal(), z2 = drift_rng.normal();
+          if (f == 0) {
+            e(k, 0) = drift_sd * z1;
+            e(k, 1) = drift_sd * z2;
+          } else {
+            e(k, 0) = rho * e(k, 0) + innovation * drift_sd * z1;
+            e(k, 1) = rho * e(k, 1) + innovation * drift_sd * z2;
+          }
+        }
         detail::ViewProjection& view = views[p];
         view.uv.setConstant(K, 2, std::numeric_limits<double>::quiet_NaN());
         view.inside.assign(K, 0);
@@ -298,9 +411,10 @@ inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, 
           const int m = marker_of[p][k];
           if (m < 0) continue;
           ++with_marker;
+          // Seen where the detector aims; hidden or not by where the marker is.
           const Eigen::Vector3d point = world[p].col(m);
           Eigen::Vector2d uv;
-          if (!projectIntoImage(camera, point, uv, config.image_margin)) continue;
+          if (!projectIntoImage(camera, aim[p].col(k), uv, config.image_margin)) continue;
           view.uv.row(k) = uv.transpose();
           view.inside[k] = 1;
           ++view.inside_count;
@@ -330,11 +444,18 @@ inline Observations observe(const CameraRig& rig, const KeypointSet& keypoints, 
           double u = view.uv(k, 0), v = view.uv(k, 1), conf = 1.0;
           if (config.noise) {
             const bool hidden = view.hidden[k] != 0;
-            const double scale = config.noise_scale * (hidden ? config.occluded_noise_factor : 1.0) * t_scale;
-            u += scale * z1;
-            v += scale * z2;
+            const double factor = hidden ? config.occluded_noise_factor : 1.0;
+            const double scale = config.noise_scale * factor * t_scale;
+            // (Written so that without the correlated part the sums are the independent detector's, bit for bit.)
+            const double du = scale * z1 + factor * e(k, 0), dv = scale * z2 + factor * e(k, 1);
+            u += du;
+            v += dv;
             conf = hidden ? std::clamp(config.occluded_confidence + config.occluded_confidence_sd * conf_z, 0.05, 0.7)
                           : std::clamp(config.visible_confidence + config.visible_confidence_sd * conf_z, 0.5, 1.0);
+            if (config.confidence_error_scale > 0.0) {
+              const double r = std::hypot(du, dv) / config.confidence_error_scale;
+              conf /= 1.0 + r * r;
+            }
             if (outlier) {
               const double w = view.box[2] - view.box[0], h = view.box[3] - view.box[1];
               u = view.box[0] - 0.25 * w + 1.5 * w * ou;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <mmc/camera/camera.hpp>
+#include <mmc/camera/valid_projection.hpp>
 #include <mmc/core/error.hpp>
 #include <mmc/synth/gait.hpp>
 #include <mmc/synth/random.hpp>
@@ -129,16 +130,12 @@ inline CameraRig makeRig(const RoomConfig& room, const RigConfig& config, std::u
 }
 
 /// Projects a world point with the camera's own model, only where the projection is meaningful: in front of the
-/// camera, within the range where the radial distortion is monotonic (a k1 < 0 model folds far-off points back
-/// into the image), and inside the image (with `margin` px inside its border). Returns false otherwise.
+/// camera, within the range where the distortion is one-to-one (a k1 < 0 model folds far-off points back into the
+/// image; projectValid() in camera/valid_projection.hpp), and inside the image (with `margin` px inside its border).
+/// Returns false otherwise.
 inline bool projectIntoImage(const Camera& camera, const Eigen::Vector3d& p_in_world, Eigen::Vector2d& uv,
                              double margin = 0.0) {
-  const Eigen::Vector3d p = camera.rotation() * p_in_world + camera.translation();
-  if (!(p.z() > kMinDepth)) return false;
-  const double r2 = (p.x() * p.x() + p.y() * p.y()) / (p.z() * p.z());
-  const std::vector<double>& d = camera.distortion();
-  if (camera.kind() != CameraModelKind::Fisheye && !d.empty() && d[0] < 0.0 && r2 * 3.0 * -d[0] >= 1.0) return false;
-  if (!camera.project(p_in_world, uv)) return false;
+  if (!projectValid(camera, p_in_world, uv)) return false;
   return uv.x() >= -0.5 + margin && uv.y() >= -0.5 + margin && uv.x() <= camera.width() - 0.5 - margin &&
          uv.y() <= camera.height() - 0.5 - margin;
 }

@@ -12,6 +12,8 @@
 //                                        included), frames x cameras x keypoints x (u, v, confidence)
 //   DIR/<set>/truth/markers.trc          the subject's true markers (mm, world axes Z up as the calibration and
 //                                        `mmc triangulate`; read with TrcAxes::kWorld)
+//   DIR/<set>/truth/aim_points.trc       the points the detector aims at: each true keypoint moved by its bias on
+//                                        its body (keypoint names; mm, world axes as markers.trc)
 //   DIR/<set>/truth/subject.toml         sex, stature, mass, scale factors per group, true marker offsets
 //   DIR/<set>/truth/visibility.npz       occluded (frames x cameras x keypoints) and identity_swapped
 //                                        (frames x cameras), 1 or 0
@@ -26,8 +28,10 @@
 #include <mmc/io/mot.hpp>
 #include <mmc/io/npy.hpp>
 #include <mmc/io/openpose_json.hpp>
+#include <mmc/io/subject_toml.hpp>
+#include <mmc/io/toml.hpp>
 #include <mmc/io/trc.hpp>
-#include <mmc/metrics/gait.hpp>
+#include <mmc/io/walkway_csv.hpp>
 #include <mmc/synth/config_toml.hpp>
 #include <mmc/synth/world.hpp>
 
@@ -46,14 +50,6 @@ namespace mmc::synth {
 
 namespace detail {
 
-inline std::string fixed6(double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), "%.6f", value);
-  std::string s = buffer;
-  if (s == "-0.000000") s = "0.000000";
-  return s;
-}
-
 inline void createFolder(const std::filesystem::path& folder) {
   std::error_code ec;
   std::filesystem::create_directories(folder, ec);
@@ -62,238 +58,71 @@ inline void createFolder(const std::filesystem::path& folder) {
 
 }  // namespace detail
 
-/// The header of walkway.csv.
-inline const char* kWalkwayCsvHeader =
-    "footfall,side,heel_strike_s,toe_off_s,heel_x_m,heel_y_m,toe_x_m,toe_y_m,initial_contact,step_length_m,"
-    "stride_length_m,step_width_m";
+// The session's file formats are io's: walkway CSV (io/walkway_csv.hpp), subject TOML (io/subject_toml.hpp); below
+// are the conversions from the synthetic world's types.
 
-/// The walkway file (GaitRite-like footfall export, CSV): one row per footfall in heel-strike order: its number,
-/// side (left / right), heel-strike and toe-off times (s), the heel and ball (toe) contact points on the floor
-/// (world x, y, m), the initial contact (heel / forefoot), and the spatial parameters as the published pipeline
-/// defines them along the walking direction `direction` (unit, floor): step length to the previous contralateral
-/// heel, stride length to the previous ipsilateral heel, step width = distance of the heel to the line through the
-/// contralateral heels before and after it. Undefined parameters (at the ends) are empty fields. 6 decimals.
-inline std::string walkwayCsvString(const std::vector<Footfall>& footfalls, const Eigen::Vector2d& direction) {
-  std::string out = std::string(kWalkwayCsvHeader) + "\n";
-  const std::size_t n = footfalls.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Footfall& f = footfalls[i];
-    const Eigen::Vector2d heel = f.heel.head<2>();
-    std::string step, stride, width;
-    if (i >= 1 && footfalls[i - 1].side != f.side) {
-      step = detail::fixed6(std::abs((heel - footfalls[i - 1].heel.head<2>()).dot(direction)));
-      if (i >= 2 && footfalls[i - 2].side == f.side)
-        stride = detail::fixed6(std::abs((heel - footfalls[i - 2].heel.head<2>()).dot(direction)));
-    }
-    if (i >= 1 && i + 1 < n && footfalls[i - 1].side != f.side && footfalls[i + 1].side != f.side) {
-      const Eigen::Vector2d a = footfalls[i - 1].heel.head<2>(), line = footfalls[i + 1].heel.head<2>() - a;
-      const Eigen::Vector2d to_heel = heel - a;
-      if (line.norm() > 0.0) width = detail::fixed6(std::abs(line.x() * to_heel.y() - line.y() * to_heel.x()) / line.norm());
-    }
-    out += std::to_string(i + 1) + "," + toString(f.side) + "," + detail::fixed6(f.heel_strike_time) + "," +
-           detail::fixed6(f.toe_off_time) + "," + detail::fixed6(f.heel.x()) + "," + detail::fixed6(f.heel.y()) + "," +
-           detail::fixed6(f.toe.x()) + "," + detail::fixed6(f.toe.y()) + "," + (f.heel_first ? "heel" : "forefoot") +
-           "," + step + "," + stride + "," + width + "\n";
+/// The walkway file's footfalls of a walk (heels and toes on the floor).
+inline std::vector<io::WalkwayFootfall> walkwayRecords(const std::vector<Footfall>& footfalls) {
+  std::vector<io::WalkwayFootfall> out;
+  for (const Footfall& f : footfalls) {
+    io::WalkwayFootfall r;
+    r.side = f.side == Side::Left ? metrics::Side::Left : metrics::Side::Right;
+    r.heel_strike_time = f.heel_strike_time;
+    r.toe_off_time = f.toe_off_time;
+    r.heel = f.heel.head<2>();
+    r.toe = f.toe.head<2>();
+    r.heel_first = f.heel_first;
+    out.push_back(r);
   }
   return out;
 }
 
-inline void writeWalkwayCsv(const std::filesystem::path& file, const std::vector<Footfall>& footfalls,
-                            const Eigen::Vector2d& direction) {
-  io::writeFileAtomically(file, walkwayCsvString(footfalls, direction));
+/// A walk's footfalls as the metrics take them (io::walkwayFootfalls() of walkwayRecords(): what `mmc eval` reads
+/// from the walkway file, without the file's 6-decimal rounding).
+inline std::vector<metrics::Footfall> walkwayFootfalls(const std::vector<Footfall>& footfalls) {
+  return io::walkwayFootfalls(walkwayRecords(footfalls));
 }
 
-/// One row of a walkway file as read back: the footfall and the file's spatial parameters (NaN where empty).
-struct WalkwayRow {
-  Footfall footfall;
-  double step_length = std::nan("");
-  double stride_length = std::nan("");
-  double step_width = std::nan("");
-};
+using io::readWalkwayCsv;
 
-/// Reads a walkway file written by writeWalkwayCsv(). Throws mmc::Error naming the file and line.
-inline std::vector<WalkwayRow> readWalkwayCsv(const std::filesystem::path& file) {
-  const std::string where = file.string();
-  std::ifstream in(file, std::ios::binary);
-  check(in.is_open(), where, "cannot open the file");
-  std::string line;
-  check(static_cast<bool>(std::getline(in, line)), where, "empty file");
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  check(line == kWalkwayCsvHeader, where, "line 1: expected the header '", kWalkwayCsvHeader, "'");
-  std::vector<WalkwayRow> rows;
-  int number = 1;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::vector<std::string> f;
-    std::stringstream s(line);
-    std::string field;
-    while (std::getline(s, field, ',')) f.push_back(field);
-    if (!line.empty() && line.back() == ',') f.push_back("");
-    check(f.size() == 12, where, str("line ", number, ": expected 12 fields, got ", f.size()));
-    auto value = [&](int i, bool optional) {
-      if (f[i].empty()) {
-        check(optional, where, str("line ", number, ", field ", i + 1, ": expected a number"));
-        return std::nan("");
-      }
-      char* end = nullptr;
-      const double v = std::strtod(f[i].c_str(), &end);
-      check(end != f[i].c_str() && *end == '\0', where, str("line ", number, ", field ", i + 1, ": expected a number, got '", f[i], "'"));
-      return v;
-    };
-    WalkwayRow row;
-    check(f[1] == "left" || f[1] == "right", where, str("line ", number, ": side: expected left or right, got '", f[1], "'"));
-    row.footfall.side = f[1] == "left" ? Side::Left : Side::Right;
-    row.footfall.heel_strike_time = value(2, false);
-    row.footfall.toe_off_time = value(3, false);
-    row.footfall.heel = Eigen::Vector3d(value(4, false), value(5, false), 0.0);
-    row.footfall.toe = Eigen::Vector3d(value(6, false), value(7, false), 0.0);
-    check(f[8] == "heel" || f[8] == "forefoot", where, str("line ", number, ": initial_contact: expected heel or forefoot"));
-    row.footfall.heel_first = f[8] == "heel";
-    row.step_length = value(9, true);
-    row.stride_length = value(10, true);
-    row.step_width = value(11, true);
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-/// The footfalls of a walkway file as the metrics take them (side, heel-strike and toe-off times, heel on the
-/// floor), sorted by heel strike, each with the footprints' walking direction (metrics::setDirectionsFromHeels()),
-/// ready for metrics::compareWithWalkway(). The file's own step lengths and widths are not used: the metrics
-/// recompute them the same way from the heels.
-inline std::vector<metrics::Footfall> walkwayFootfalls(const std::vector<WalkwayRow>& rows) {
-  std::vector<metrics::Footfall> out;
-  for (const WalkwayRow& row : rows) {
-    metrics::Footfall f;
-    f.side = row.footfall.side == Side::Left ? metrics::Side::Left : metrics::Side::Right;
-    f.heel_strike_time = row.footfall.heel_strike_time;
-    f.toe_off_time = row.footfall.toe_off_time;
-    f.heel = row.footfall.heel.head<2>();
-    out.push_back(f);
-  }
-  std::stable_sort(out.begin(), out.end(), [](const metrics::Footfall& a, const metrics::Footfall& b) {
-    return a.heel_strike_time < b.heel_strike_time;
-  });
-  metrics::setDirectionsFromHeels(out);
-  return out;
-}
-
-/// The subject TOML: [subject] sex, stature (m), mass (kg), model, scale_group_order and marker_order (the model's
-/// orders, which TOML tables do not keep); [scale_groups] group = [sx, sy, sz];
-/// [marker_offsets] marker = [x, y, z] (true offsets in the body frame before scaling, m, as Marker::offset);
-/// [marker_bodies] marker = "body"; [marker_displacements] marker = [x, y, z] (the true placement minus the
-/// model's, physical, body frame, m); [measurements] ANSUR-style segment measurements drawn (mm).
-inline std::string subjectTomlString(const SyntheticSubject& s, const kinematics::Model<double>& model,
-                                     const std::string& model_name) {
-  using io::detail::tomlKey;
-  using io::detail::tomlNumber;
-  using io::detail::tomlString;
-  auto vec = [](const Eigen::Vector3d& v) {
-    return "[" + tomlNumber(v.x()) + ", " + tomlNumber(v.y()) + ", " + tomlNumber(v.z()) + "]";
-  };
-  std::string out = "[subject]\nsex = " + tomlString(toString(s.sex)) + "\nstature = " + tomlNumber(s.stature) +
-                    "\nmass = " + tomlNumber(s.mass) + "\nmodel = " + tomlString(model_name) + "\n";
-  auto names = [&](const std::vector<std::string>& items) {
-    std::string text = "[";
-    for (std::size_t i = 0; i < items.size(); ++i) text += (i ? ", " : "") + tomlString(items[i]);
-    return text + "]";
-  };
-  out += "scale_group_order = " + names(s.body.scale_group_names) + "\nmarker_order = " + names(s.body.marker_names) +
-         "\n\n[scale_groups]\n";
-  for (int g = 0; g < s.body.numScaleGroups(); ++g)
-    out += tomlKey(s.body.scale_group_names[g]) + " = " + vec(s.body.group_scales.col(g)) + "\n";
-  out += "\n[marker_offsets]\n";
-  for (int m = 0; m < s.body.numMarkers(); ++m)
-    out += tomlKey(s.body.marker_names[m]) + " = " + vec(s.body.marker_offsets.col(m)) + "\n";
-  out += "\n[marker_bodies]\n";
+/// The subject file of a synthetic subject observed with `model` (named `model_name` for the record).
+inline io::SubjectFile subjectFile(const SyntheticSubject& s, const kinematics::Model<double>& model,
+                                   const std::string& model_name) {
+  io::SubjectFile f;
+  f.sex = toString(s.sex);
+  f.stature = s.stature;
+  f.mass = s.mass;
+  f.model = model_name;
+  f.body = s.body;
   for (int m = 0; m < s.body.numMarkers(); ++m) {
     const int mm = model.findMarker(s.body.marker_names[m]);
-    out += tomlKey(s.body.marker_names[m]) + " = " + tomlString(mm >= 0 ? model.bodyName(model.marker(mm).body) : "") + "\n";
+    f.marker_bodies.push_back(mm >= 0 ? model.bodyName(model.marker(mm).body) : "");
   }
-  out += "\n[marker_displacements]\n";
-  for (int m = 0; m < s.body.numMarkers() && m < s.marker_displacements.cols(); ++m)
-    out += tomlKey(s.body.marker_names[m]) + " = " + vec(s.marker_displacements.col(m)) + "\n";
-  out += "\n[measurements]\n";
+  f.marker_displacements = s.marker_displacements;
   for (std::size_t i = 0; i < s.measurements.size() && i < anthropometricMeasurements().size(); ++i)
-    out += anthropometricMeasurements()[i] + " = " + tomlNumber(s.measurements[i]) + "\n";
-  return out;
+    f.measurements.emplace_back(anthropometricMeasurements()[i], s.measurements[i]);
+  return f;
 }
 
-inline void writeSubjectToml(const std::filesystem::path& file, const SyntheticSubject& subject,
-                             const kinematics::Model<double>& model, const std::string& model_name) {
-  io::writeFileAtomically(file, subjectTomlString(subject, model, model_name));
-}
-
-/// Reads a subject TOML (see subjectTomlString()): sex, stature, mass, scales and marker offsets (in the file's
-/// order), displacements and measurements when present. Throws mmc::Error naming the file and key.
+/// Reads a subject TOML (io::readSubjectToml()) as a synthetic subject: sex, stature, mass, scales and offsets,
+/// displacements (zero when absent) and the measurements in anthropometricMeasurements() order (NaN when absent).
 inline SyntheticSubject readSubjectToml(const std::filesystem::path& file) {
-  const std::string where = file.string();
-  const toml::table root = io::detail::parseTomlFile(file);
+  const io::SubjectFile f = io::readSubjectToml(file);
   SyntheticSubject s;
-  const toml::table* subject = root["subject"].as_table();
-  check(subject != nullptr, where, "expected a [subject] table");
-  const auto sex = (*subject)["sex"].value<std::string>();
-  check(sex && (*sex == "male" || *sex == "female"), where, "[subject] sex: expected \"male\" or \"female\"");
-  s.sex = *sex == "male" ? Sex::Male : Sex::Female;
-  const auto stature = (*subject)["stature"].value<double>(), mass = (*subject)["mass"].value<double>();
-  check(stature && mass, where, "[subject]: expected numbers stature and mass");
-  s.stature = *stature;
-  s.mass = *mass;
-  auto vectors = [&](const char* name, bool required, std::vector<std::string>& names, std::vector<Eigen::Vector3d>& values) {
-    const toml::table* t = root[name].as_table();
-    check(t != nullptr || !required, where, "expected a [", name, "] table");
-    if (!t) return;
-    for (const auto& [key, node] : *t) {
-      const toml::array* a = node.as_array();
-      check(a != nullptr && a->size() == 3, where, str("[", name, "] ", key.str(), " (line ", node.source().begin.line, "): expected an array of 3 numbers"));
-      Eigen::Vector3d v;
-      for (int i = 0; i < 3; ++i) {
-        const auto x = a->get(static_cast<std::size_t>(i))->value<double>();
-        check(x.has_value(), where, str("[", name, "] ", key.str(), ": expected numbers"));
-        v[i] = *x;
-      }
-      names.emplace_back(key.str());
-      values.push_back(v);
+  s.sex = f.sex == "male" ? Sex::Male : Sex::Female;
+  s.stature = f.stature;
+  s.mass = f.mass;
+  s.body = f.body;
+  s.marker_displacements = f.marker_displacements.cols() == s.body.numMarkers()
+                               ? f.marker_displacements
+                               : Eigen::Matrix3Xd::Zero(3, s.body.numMarkers());
+  if (!f.measurements.empty()) {
+    for (const std::string& name : anthropometricMeasurements()) {
+      double value = std::nan("");
+      for (const auto& [key, v] : f.measurements)
+        if (key == name) value = v;
+      s.measurements.push_back(value);
     }
-  };
-  std::vector<std::string> groups, markers, displaced;
-  std::vector<Eigen::Vector3d> scales, offsets, displacements;
-  vectors("scale_groups", true, groups, scales);
-  vectors("marker_offsets", true, markers, offsets);
-  vectors("marker_displacements", false, displaced, displacements);
-  // The model's order when the file gives it (TOML tables are unordered).
-  auto order = [&](const char* key, const std::vector<std::string>& found) {
-    const toml::array* a = (*subject)[key].as_array();
-    if (!a) return found;
-    std::vector<std::string> ordered;
-    for (const toml::node& n : *a) {
-      const auto name = n.value<std::string>();
-      check(name.has_value() && std::find(found.begin(), found.end(), *name) != found.end(), where,
-            str("[subject] ", key, ": every name must have its entry in the file"));
-      ordered.push_back(*name);
-    }
-    check(ordered.size() == found.size(), where, str("[subject] ", key, ": expected ", found.size(), " names"));
-    return ordered;
-  };
-  const std::vector<std::string> group_order = order("scale_group_order", groups);
-  const std::vector<std::string> marker_order = order("marker_order", markers);
-  s.body = Subject(group_order, marker_order);
-  for (std::size_t i = 0; i < scales.size(); ++i) s.body.group_scales.col(s.body.findScaleGroup(groups[i])) = scales[i];
-  for (std::size_t i = 0; i < offsets.size(); ++i) s.body.marker_offsets.col(s.body.findMarker(markers[i])) = offsets[i];
-  s.marker_displacements = Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(markers.size()));
-  for (std::size_t i = 0; i < displaced.size(); ++i) {
-    const int m = s.body.findMarker(displaced[i]);
-    if (m >= 0) s.marker_displacements.col(m) = displacements[i];
-  }
-  if (const toml::table* t = root["measurements"].as_table()) {
-    for (const std::string& name : anthropometricMeasurements()) s.measurements.push_back((*t)[name].value_or(std::nan("")));
-  }
-  try {
-    s.body.validate();
-  } catch (const Error& e) {
-    throw Error(where, e.what());
   }
   return s;
 }
@@ -339,7 +168,7 @@ inline SessionFiles writeSession(const std::filesystem::path& folder, const Synt
   io::writeMot(folder / "truth" / "motion.mot", session.walk.motion, rotational, "synthetic subject");
   written.files.push_back("truth/motion.mot");
   const Eigen::Vector2d direction = (session.walkway.end - session.walkway.start).normalized();
-  writeWalkwayCsv(folder / "truth" / "walkway.csv", session.walk.footfalls, direction);
+  io::writeWalkwayCsv(folder / "truth" / "walkway.csv", walkwayRecords(session.walk.footfalls), direction);
   written.files.push_back("truth/walkway.csv");
   if (session.has_second_person) {
     io::writeMot(folder / "truth" / "second_person.mot", session.second_walk.motion, rotational, "second person");
@@ -359,7 +188,9 @@ inline SessionFiles writeSession(const std::filesystem::path& folder, const Synt
     trc.axes = io::TrcAxes::kWorld;
     io::writeTrc(set_folder / "truth" / "markers.trc", set.markers, trc);
     written.files.push_back(set.name + "/truth/markers.trc");
-    writeSubjectToml(set_folder / "truth" / "subject.toml", set.subject, m.model, m.model_file);
+    io::writeTrc(set_folder / "truth" / "aim_points.trc", set.observations.aim, trc);
+    written.files.push_back(set.name + "/truth/aim_points.trc");
+    io::writeSubjectToml(set_folder / "truth" / "subject.toml", subjectFile(set.subject, m.model, m.model_file));
     written.files.push_back(set.name + "/truth/subject.toml");
     const Observations& o = set.observations;
     const std::size_t frames = static_cast<std::size_t>(o.subject.frames), cameras = session.rig.size(),
@@ -381,8 +212,8 @@ inline SessionFiles writeSession(const std::filesystem::path& folder, const Synt
   }
 
   // session.toml last: its presence says the session is complete.
-  using io::detail::tomlNumber;
-  using io::detail::tomlString;
+  using io::tomlNumber;
+  using io::tomlString;
   auto list = [](const std::vector<std::string>& items) {
     std::string out = "[";
     for (std::size_t i = 0; i < items.size(); ++i) out += (i ? ", " : "") + tomlString(items[i]);

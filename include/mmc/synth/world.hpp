@@ -242,6 +242,12 @@ inline void validateSessionConfig(const SessionConfig& config, const KnobChecker
   if (!(o.noise_dof > 2.0 && std::isfinite(o.noise_dof)))
     c.fail(obs, "noise_dof", "> 2 (a Student-t with finite variance; large values approach a Gaussian)",
            knobText(o.noise_dof));
+  c.range(obs, "correlated_noise_px", o.correlated_noise_px, 0.0, 100.0, "px");
+  c.range(obs, "noise_correlation_time", o.noise_correlation_time, 0.0, 10.0, "s");
+  c.range(obs, "keypoint_bias_min", o.keypoint_bias_min, 0.0, 0.1, "m");
+  c.range(obs, "keypoint_bias_max", o.keypoint_bias_max, o.keypoint_bias_min, 0.1, "m", "", "keypoint_bias_min to 0.1");
+  c.zeroOrRange(obs, "confidence_error_scale", o.confidence_error_scale, 0.5, 1000.0, "px",
+                "confidence independent of the error");
   c.range(obs, "occluded_noise_factor", o.occluded_noise_factor, 1.0, 20.0, "", "a factor");
   // The means within the ranges their draws are clamped to.
   c.range(obs, "visible_confidence", o.visible_confidence, 0.5, 1.0);
@@ -296,7 +302,10 @@ inline void validateSessionConfig(const SessionConfig& config, const KnobChecker
 ///   given the third of speed, cadence and stride length within the same ranges; step_width 0-0.25;
 ///   stance_fraction 0 or 0.60-0.70; severity 0-1; step_asymmetry 0-0.3; min_toe_clearance 0-0.05;
 ///   double_support_blend, head_stabilisation 0-1.
-/// - [observations] noise_scale 0-100 px; noise_dof > 2 (finite variance); occluded_noise_factor 1-20;
+/// - [observations] preset (optional, applied before the other keys) correlated or independent; noise_scale
+///   0-100 px; noise_dof > 2 (finite variance); correlated_noise_px 0-100; noise_correlation_time 0-10 s;
+///   keypoint_bias_min 0-0.1 m, keypoint_bias_max from it to 0.1 m; confidence_error_scale 0 or 0.5-1000 px;
+///   occluded_noise_factor 1-20;
 ///   visible_confidence 0.5-1, occluded_confidence 0.05-0.7 (the ranges their draws are clamped to), their sd 0-0.5;
 ///   image_margin 0 to half the smaller image side; probabilities 0-1; min_visible_fraction (0, 1];
 ///   identity_swap_mean_frames 1-1000; capsule_radius_scale 0-3.

@@ -54,6 +54,7 @@
 #pragma once
 
 #include <mmc/camera/camera.hpp>
+#include <mmc/camera/valid_projection.hpp>
 #include <mmc/core/error.hpp>
 #include <mmc/core/types.hpp>
 #include <mmc/triangulation/dlt.hpp>
@@ -480,7 +481,8 @@ struct ReprojectionCheck {
 namespace detail {
 
 /// |pi(X) - uv| (px) of one view: Camera::project of the point against the raw detection (raw_u, raw_v); +infinity
-/// when X is not in front of the camera. Throws mmc::Error for a view without a raw pixel.
+/// when X is not in front of the camera or beyond the fold of its distortion (projectValid(): not seen where it
+/// projects; counted as behind the camera). Throws mmc::Error for a view without a raw pixel.
 inline double reprojectionError(const Camera& camera, const ViewObservation& observation, int view,
                                 const Eigen::Vector3d& point_in_world) {
   if (!std::isfinite(observation.raw_u) || !std::isfinite(observation.raw_v)) {
@@ -488,7 +490,7 @@ inline double reprojectionError(const Camera& camera, const ViewObservation& obs
                                    "observations with undistortObservation(), or set max_reprojection_error_px to 0)"));
   }
   Eigen::Vector2d uv;
-  if (!camera.project(point_in_world, uv)) return std::numeric_limits<double>::infinity();
+  if (!projectValid(camera, point_in_world, uv)) return std::numeric_limits<double>::infinity();
   const double du = uv.x() - observation.raw_u, dv = uv.y() - observation.raw_v;
   return std::sqrt(du * du + dv * dv);
 }

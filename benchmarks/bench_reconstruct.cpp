@@ -112,9 +112,7 @@ Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::Recons
   config.seed = seed;
   const synth::KeypointSetModel& set = scenario.halpe ? halpe26() : movi87();
   const synth::SyntheticSession session = synth::generateSession(config, {set});
-  std::vector<synth::WalkwayRow> rows;
-  for (const synth::Footfall& f : session.walk.footfalls) rows.push_back({f});
-  const std::vector<metrics::Footfall> walkway = synth::walkwayFootfalls(rows);
+  const std::vector<metrics::Footfall> walkway = synth::walkwayFootfalls(session.walk.footfalls);
   const Detections& detections = session.sets.front().observations.subject;
   const MarkerTrajectories& truth = session.sets.front().markers;
 

@@ -6,7 +6,8 @@
 // second person). Columns:
 // - points: reported / frames x keypoints; "seen": of the points that >= 2 cameras saw (confidence > 0.5) within
 //   0.5 s, the share reported (the goal: all of them);
-// - median, p95, max, mean: distance of the 3D keypoints to the true markers (mm; median and p95 are seed means,
+// - median, p95, max, mean: distance of the 3D keypoints to the points the detector aims at (the true markers moved
+//   by each keypoint's bias on the body; mm; median and p95 are seed means,
 //   max the worst of all seeds, mean pooled);
 // - jitter: RMS acceleration of the reported keypoints (second differences at the frame rate, over runs of three
 //   finite frames) over the truth's on the same points (1.00 = as smooth as the truth);
@@ -114,7 +115,8 @@ Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::Recons
   const synth::SyntheticSession session = synth::generateSession(config, {set});
   const std::vector<metrics::Footfall> walkway = synth::walkwayFootfalls(session.walk.footfalls);
   const Detections& detections = session.sets.front().observations.subject;
-  const MarkerTrajectories& truth = session.sets.front().markers;
+  // Scored against the points the detector aims at (the true markers moved by each keypoint's bias on the body).
+  const MarkerTrajectories& truth = session.sets.front().observations.aim;
 
   trajectory::ReconstructionOptions options;
   options.method = method;
@@ -147,10 +149,11 @@ Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::Recons
   in.keypoints = &keypoints;
   in.rig = &session.rig;
   in.detections = &detections;
-  in.true_markers = &truth;
+  in.true_markers = &session.sets.front().markers;
+  in.aim_points = &truth;
   in.walkway = &walkway;
   const metrics::Evaluation ev = metrics::evaluate(in);
-  if (ev.keypoints_vs_truth) r.distance_mm = ev.keypoints_vs_truth->distance_mm;
+  if (ev.keypoints_vs_aim) r.distance_mm = ev.keypoints_vs_aim->distance_mm;
   if (ev.geometric_consistency) {
     const auto& gc = *ev.geometric_consistency;
     for (std::size_t i = 0; i < gc.thresholds_px.size(); ++i)
@@ -230,7 +233,7 @@ std::vector<trajectory::ReconstructionMethod> g_methods = {trajectory::Reconstru
 bool g_quick = false;
 
 bool printTable() {
-  std::printf("Trajectory reconstruction against the true markers (seeds 1-3; see the top of bench_reconstruct.cpp)\n");
+  std::printf("Trajectory reconstruction against the detector's aim points (seeds 1-3; see the top of bench_reconstruct.cpp)\n");
   std::printf("%-22s %-8s %7s %7s %7s %7s %8s %7s %6s %6s %6s %13s %13s %13s %6s\n", "scenario", "method", "points",
               "seen", "median", "p95", "max", "mean", "jitter", "GC_5", "feet", "step mm", "stride mm", "width mm", "s");
   bool ok = true;

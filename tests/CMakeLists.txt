@@ -23,6 +23,7 @@ set(MMC_CORE_TEST_SOURCES
   capture/test_capture.cpp
   synth/test_gait.cpp
   synth/test_detector.cpp
+  fit/test_fit.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp tools/test_reconstruct_tool.cpp)

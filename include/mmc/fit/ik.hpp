@@ -1,0 +1,362 @@
+// Per-frame inverse kinematics: the coordinates of one frame that put the model's markers on measured 3D points, for
+// a known subject (scales, marker offsets). A small dense Levenberg-Marquardt on the terms of costs/marker.hpp (the
+// marker residual with a Huber loss on its distance, soft joint limits, coordinate tasks, optional smoothness toward
+// a previous pose), with analytic Jacobians from kinematics: used warm-started frame after frame (tracking), and cold
+// (pelvis first, restarted over the heading) where there is nothing to start from.
+//
+// Cost (the same as the Ceres problems of fit/subject_fit.hpp assemble from MarkerCost and CoordinateTermsCost):
+//   0.5 sum_m w_m rho(|p_m(q) - x_m|^2) + 0.5 sum_c r_c(q)^2 + 0.5 w_s |q - q_prev|^2
+// rho = ceres::HuberLoss(delta): s below delta^2, 2 delta sqrt(s) - delta^2 beyond; w_m = marker weight x point
+// confidence. Gauss-Newton normal equations with the robust weight rho'(s) (iteratively reweighted), damped by
+// lambda diag(H) (Marquardt), locked coordinates held at their value.
+#pragma once
+
+#include <mmc/core/error.hpp>
+#include <mmc/core/types.hpp>
+#include <mmc/costs/marker.hpp>
+#include <mmc/kinematics.hpp>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace mmc::fit {
+
+/// The knobs of per-frame IK (defaults: the published soft limits, a 3 cm Huber knee).
+struct IkOptions {
+  double huber_m = 0.03;            ///< delta of the Huber loss on the marker distance (m); +inf: least squares
+  bool soft_limits = true;          ///< soft joint limits on every unlocked coordinate with limits
+  double joint_limit_weight = 5.0;  ///< their weight (the published pipeline's 5)
+  std::vector<costs::CoordinateTerm> tasks;  ///< coordinate tasks (e.g. hold subtalar near 0)
+  /// Weight of 0.5 w |q - q_prev|^2 toward the previous frame's solution when tracking (rad^-2 units as the
+  /// limits; 0: off).
+  double smoothness_weight = 0.0;
+  int max_iterations = 50;
+  double function_tolerance = 1e-10;  ///< stop when the relative cost decrease is below this
+  double step_tolerance = 1e-9;       ///< stop when the largest coordinate step is below this (rad, m)
+  int min_markers = 6;                ///< fewer usable markers in a frame: not solved
+  /// Tracking: a warm-started frame whose RMS marker distance is above this (m) is solved cold as well, and the
+  /// better of the two is kept.
+  double restart_rms_m = 0.04;
+};
+
+/// The outcome of one frame.
+struct FrameIk {
+  bool solved = false;  ///< false: too few markers (q left as it was given)
+  int iterations = 0;
+  int markers = 0;          ///< markers used
+  double rms_m = kNaN;      ///< sqrt(mean |p - x|^2) over the markers used (m)
+  double max_m = kNaN;      ///< the largest marker distance (m)
+  double cost = kNaN;       ///< the final cost
+  bool restarted = false;   ///< a cold solve was tried (tracking)
+
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// Per-frame IK for one model. Holds its own kinematics Data and scratch: one solver per thread.
+class IkSolver {
+ public:
+  IkSolver(const kinematics::Model<double>& model, IkOptions options) : model_(&model), options_(std::move(options)), data_(model) {
+    const int nq = model.numCoordinates();
+    free_index_.assign(nq, -1);
+    for (int c = 0; c < nq; ++c)
+      if (!model.coordinate(c).locked) {
+        free_index_[c] = num_free_;
+        free_coordinates_.push_back(c);
+        ++num_free_;
+      }
+    if (options_.soft_limits) terms_ = costs::softJointLimits(model, options_.joint_limit_weight);
+    for (const auto& t : options_.tasks) terms_.push_back(t);
+    findRoot();
+  }
+
+  const IkOptions& options() const { return options_; }
+  /// The coordinates common to every marker's path (the pelvis' six for a full-body model), and among them the
+  /// rotation about the axis closest to world Z at the default pose (the heading), -1 if none.
+  const std::vector<int>& rootCoordinates() const { return root_coordinates_; }
+  int headingCoordinate() const { return heading_; }
+
+  /// Solves one frame from `q` (in: the start, out: the solution). `targets` (3 x markers, model order; NaN: not
+  /// measured) and `weights` (per marker, marker weight x confidence; <= 0: unused); `scales` (3 x groups) and
+  /// `offsets` (3 x markers) as kinematics::computeMarkers takes them. `previous` (may be null) is the pose the
+  /// smoothness term pulls toward.
+  FrameIk solve(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
+                const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous = nullptr) {
+    checkInputs(targets, weights, q);
+    std::vector<bool> free_mask(model_->numCoordinates(), true);
+    return levenbergMarquardt(scales, offsets, targets, weights, q, previous, free_mask, nullptr);
+  }
+
+  /// Solves one frame without a start: the root coordinates first from the defaults on the root body's markers (all
+  /// markers when it has fewer than three), restarted with the heading at 0, 90, 180 and 270 degrees, then all
+  /// coordinates from the best. `q` is output only.
+  FrameIk solveCold(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
+                    const Eigen::VectorXd& weights, Eigen::VectorXd& q) {
+    q = model_->defaultCoordinates();
+    checkInputs(targets, weights, q);
+    if (usable(targets, weights, nullptr) < options_.min_markers) return {};
+    std::vector<bool> root_mask(model_->numCoordinates(), false), translation_mask = root_mask;
+    for (int c : root_coordinates_) {
+      root_mask[c] = true;
+      if (!model_->coordinate(c).rotational) translation_mask[c] = true;
+    }
+    const std::vector<bool>* subset = usable(targets, weights, &root_markers_) >= 3 ? &root_markers_ : nullptr;
+    Eigen::VectorXd best = q;
+    double best_cost = std::numeric_limits<double>::infinity();
+    int iterations = 0;
+    const double quarter = 1.5707963267948966;
+    const int starts = heading_ >= 0 ? 4 : 1;
+    for (int k = 0; k < starts; ++k) {
+      Eigen::VectorXd start = model_->defaultCoordinates();
+      if (heading_ >= 0) start[heading_] = k * quarter;
+      FrameIk t = levenbergMarquardt(scales, offsets, targets, weights, start, nullptr, translation_mask, subset);
+      FrameIk r = levenbergMarquardt(scales, offsets, targets, weights, start, nullptr, root_mask, subset);
+      iterations += t.iterations + r.iterations;
+      if (r.solved && r.cost < best_cost) {
+        best_cost = r.cost;
+        best = start;
+      }
+    }
+    q = best;
+    std::vector<bool> all(model_->numCoordinates(), true);
+    FrameIk result = levenbergMarquardt(scales, offsets, targets, weights, q, nullptr, all, nullptr);
+    result.iterations += iterations;
+    return result;
+  }
+
+  /// Tracking: a warm start from `q`, and a cold solve as well when the warm one ends above restart_rms_m.
+  FrameIk track(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
+                const Eigen::VectorXd& weights, Eigen::VectorXd& q, bool have_start) {
+    if (!have_start) {
+      FrameIk r = solveCold(scales, offsets, targets, weights, q);
+      r.restarted = true;
+      return r;
+    }
+    const Eigen::VectorXd previous = q;
+    FrameIk warm = solve(scales, offsets, targets, weights, q,
+                         options_.smoothness_weight > 0.0 ? &previous : nullptr);
+    if (!warm.solved || warm.rms_m <= options_.restart_rms_m) return warm;
+    Eigen::VectorXd cold_q;
+    FrameIk cold = solveCold(scales, offsets, targets, weights, cold_q);
+    if (cold.solved && cold.cost < warm.cost) {
+      q = cold_q;
+      cold.restarted = true;
+      cold.iterations += warm.iterations;
+      return cold;
+    }
+    warm.restarted = true;
+    return warm;
+  }
+
+ private:
+  void checkInputs(const Eigen::Matrix3Xd& targets, const Eigen::VectorXd& weights, const Eigen::VectorXd& q) const {
+    check(targets.cols() == model_->numMarkers() && weights.size() == model_->numMarkers(), "IkSolver",
+          "expected targets and weights for the model's ", model_->numMarkers(), " markers, got ", targets.cols(),
+          " and ", weights.size());
+    check(q.size() == model_->numCoordinates() && q.allFinite(), "IkSolver", "expected ", model_->numCoordinates(),
+          " finite coordinates");
+  }
+
+  bool used(const Eigen::Matrix3Xd& targets, const Eigen::VectorXd& weights, int m,
+            const std::vector<bool>* subset) const {
+    return weights[m] > 0.0 && std::isfinite(weights[m]) && targets.col(m).allFinite() &&
+           (!subset || (*subset)[m]);
+  }
+  int usable(const Eigen::Matrix3Xd& targets, const Eigen::VectorXd& weights, const std::vector<bool>* subset) const {
+    int n = 0;
+    for (int m = 0; m < model_->numMarkers(); ++m) n += used(targets, weights, m, subset);
+    return n;
+  }
+
+  void findRoot() {
+    const kinematics::Model<double>& model = *model_;
+    root_markers_.assign(model.numMarkers(), false);
+    if (model.numMarkers() == 0) return;
+    std::vector<int> common = model.supportCoordinates(model.marker(0).body);
+    for (int m = 1; m < model.numMarkers(); ++m) {
+      const auto& path = model.supportCoordinates(model.marker(m).body);
+      std::vector<int> kept;
+      for (int c : common)
+        if (std::find(path.begin(), path.end(), c) != path.end()) kept.push_back(c);
+      common = kept;
+    }
+    root_coordinates_ = common;
+    for (int m = 0; m < model.numMarkers(); ++m)
+      root_markers_[m] = model.supportCoordinates(model.marker(m).body).size() == common.size();
+    // The heading: the root rotation whose axis is closest to world Z at the default pose.
+    const Eigen::VectorXd q = model.defaultCoordinates();
+    kinematics::forwardKinematics(model, data_, q.data());
+    kinematics::computeDofColumns(model, data_, q.data());
+    double best = 0.5;  // |cos| of at most 60 degrees from vertical
+    for (int d = 0; d < model.numDofs(); ++d) {
+      const int c = model.dofs()[d].coordinate;
+      if (std::find(common.begin(), common.end(), c) == common.end() || !model.coordinate(c).rotational ||
+          model.coordinate(c).locked)
+        continue;
+      const double n = data_.dof_angular[d].norm();
+      if (n <= 0.0) continue;
+      const double alignment = std::abs(data_.dof_angular[d].z()) / n;
+      if (alignment > best) {
+        best = alignment;
+        heading_ = c;
+      }
+    }
+  }
+
+  /// The cost at q (and, when `build`, the Gauss-Newton H and gradient g over the free coordinates of `mask`).
+  double evaluate(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
+                  const Eigen::VectorXd& weights, const Eigen::VectorXd& q, const Eigen::VectorXd* previous,
+                  const std::vector<int>& index, int n, const std::vector<bool>* subset, bool build,
+                  FrameIk* stats) {
+    const kinematics::Model<double>& model = *model_;
+    kinematics::computeMarkers(model, data_, q.data(), scales, offsets);
+    if (build) {
+      kinematics::computeMarkerJacobians(model, data_, q.data());
+      H_.setZero(n, n);
+      g_.setZero(n);
+    }
+    const double delta = options_.huber_m, delta2 = delta * delta;
+    double cost = 0.0, sum_sq = 0.0, max_d = 0.0;
+    int count = 0;
+    for (int m = 0; m < model.numMarkers(); ++m) {
+      if (!used(targets, weights, m, subset)) continue;
+      const Eigen::Vector3d e = data_.marker_positions.col(m) - targets.col(m);
+      const double s = e.squaredNorm();
+      double rho = s, rho1 = 1.0;
+      if (s > delta2) {
+        const double d = std::sqrt(s);
+        rho = 2.0 * delta * d - delta2;
+        rho1 = delta / d;
+      }
+      cost += 0.5 * weights[m] * rho;
+      sum_sq += s;
+      max_d = std::max(max_d, std::sqrt(s));
+      ++count;
+      if (!build) continue;
+      const double w = weights[m] * rho1;
+      const auto& coords = model.supportCoordinates(model.marker(m).body);
+      const double* J = data_.marker_jacobian.data() + 3 * model.markerJacobianOffset(m);
+      const int k = static_cast<int>(coords.size());
+      for (int a = 0; a < k; ++a) {
+        const int ia = index[coords[a]];
+        if (ia < 0) continue;
+        const double* Ja = J + 3 * a;
+        g_[ia] += w * (Ja[0] * e[0] + Ja[1] * e[1] + Ja[2] * e[2]);
+        for (int b = 0; b <= a; ++b) {
+          const int ib = index[coords[b]];
+          if (ib < 0) continue;
+          const double* Jb = J + 3 * b;
+          const double h = w * (Ja[0] * Jb[0] + Ja[1] * Jb[1] + Ja[2] * Jb[2]);
+          H_(ia, ib) += h;
+          if (ia != ib) H_(ib, ia) += h;
+        }
+      }
+    }
+    for (const costs::CoordinateTerm& t : terms_) {
+      double d;
+      const double r = costs::CoordinateTermsCost::residual(t, q[t.coordinate], &d);
+      cost += 0.5 * r * r;
+      if (build && index[t.coordinate] >= 0) {
+        H_(index[t.coordinate], index[t.coordinate]) += d * d;
+        g_[index[t.coordinate]] += d * r;
+      }
+    }
+    if (previous) {
+      const double w = options_.smoothness_weight;
+      for (int c = 0; c < model.numCoordinates(); ++c) {
+        if (model.coordinate(c).locked) continue;
+        const double r = q[c] - (*previous)[c];
+        cost += 0.5 * w * r * r;
+        if (build && index[c] >= 0) {
+          H_(index[c], index[c]) += w;
+          g_[index[c]] += w * r;
+        }
+      }
+    }
+    if (stats) {
+      stats->markers = count;
+      stats->rms_m = count ? std::sqrt(sum_sq / count) : FrameIk::kNaN;
+      stats->max_m = count ? max_d : FrameIk::kNaN;
+      stats->cost = cost;
+    }
+    return cost;
+  }
+
+  FrameIk levenbergMarquardt(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
+                             const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous,
+                             const std::vector<bool>& mask, const std::vector<bool>* subset) {
+    FrameIk result;
+    if (usable(targets, weights, subset) < std::min(options_.min_markers, subset ? 3 : options_.min_markers))
+      return result;
+    std::vector<int> index(model_->numCoordinates(), -1);
+    std::vector<int> coordinates;
+    for (int c : free_coordinates_)
+      if (mask[c]) {
+        index[c] = static_cast<int>(coordinates.size());
+        coordinates.push_back(c);
+      }
+    const int n = static_cast<int>(coordinates.size());
+    double cost = evaluate(scales, offsets, targets, weights, q, previous, index, n, subset, true, &result);
+    if (n == 0 || !std::isfinite(cost)) {
+      result.solved = std::isfinite(cost);
+      return result;
+    }
+    double lambda = 1e-3;
+    Eigen::VectorXd trial(q.size());
+    for (int it = 0; it < options_.max_iterations; ++it) {
+      result.iterations = it + 1;
+      bool accepted = false;
+      for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
+        A_ = H_;
+        for (int i = 0; i < n; ++i) A_(i, i) += lambda * std::max(H_(i, i), 1e-9) + 1e-12;
+        llt_.compute(A_);
+        if (llt_.info() != Eigen::Success) {
+          lambda *= 10.0;
+          continue;
+        }
+        step_ = llt_.solve(-g_);
+        trial = q;
+        for (int i = 0; i < n; ++i) trial[coordinates[i]] += step_[i];
+        const double trial_cost =
+            evaluate(scales, offsets, targets, weights, trial, previous, index, n, subset, false, nullptr);
+        if (std::isfinite(trial_cost) && trial_cost <= cost) {
+          accepted = true;
+          const double decrease = cost - trial_cost;
+          q = trial;
+          lambda = std::max(lambda / 3.0, 1e-9);
+          const double max_step = step_.cwiseAbs().maxCoeff();
+          cost = evaluate(scales, offsets, targets, weights, q, previous, index, n, subset, true, &result);
+          if (decrease <= options_.function_tolerance * std::max(cost, 1e-300) ||
+              max_step < options_.step_tolerance) {
+            result.solved = true;
+            return result;
+          }
+        } else {
+          lambda *= 4.0;
+        }
+      }
+      if (!accepted) break;  // no decrease along any damping: at a minimum to round-off
+    }
+    evaluate(scales, offsets, targets, weights, q, previous, index, n, subset, false, &result);
+    result.solved = true;
+    return result;
+  }
+
+  const kinematics::Model<double>* model_;
+  IkOptions options_;
+  kinematics::Data<double> data_;
+  std::vector<int> free_index_, free_coordinates_, root_coordinates_;
+  std::vector<bool> root_markers_;
+  int num_free_ = 0, heading_ = -1;
+  std::vector<costs::CoordinateTerm> terms_;
+  Eigen::MatrixXd H_, A_;
+  Eigen::VectorXd g_, step_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+};
+
+}  // namespace mmc::fit

@@ -8,6 +8,7 @@ add_library(mmc_tool_commands STATIC
   model_info.cpp
   triangulate.cpp
   reconstruct.cpp
+  fit.cpp
   synth.cpp
   eval.cpp
 )

@@ -60,6 +60,11 @@ int runSynth(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// [--json F]`: every metric of a reconstruction against its detections and the truth.
 int runEval(int argc, char** argv, std::ostream& out, std::ostream& err);
 
+/// `mmc fit [--model MODEL] [--markers SET] --out DIR TRIAL.trc...`: the subject and every trial's joint angles.
+int runFit(int argc, char** argv, std::ostream& out, std::ostream& err);
+/// `mmc ik [--model MODEL] [--markers SET] [--subject F.toml] --out DIR TRIAL.trc...`: joint angles, known subject.
+int runIk(int argc, char** argv, std::ostream& out, std::ostream& err);
+
 /// `mmc capture --camera IP [--camera IP ...] [--fps F] [--duration S] --out DIR`: records GigE Vision cameras
 /// (Aravis) into lossless video, per-frame timestamps and a sync report. In builds without Aravis it says so
 /// and exits 1.
@@ -81,6 +86,9 @@ inline const std::vector<Command>& commands() {
       {"model", "inspect a model: 'mmc model info MODEL' lists bodies, coordinates, markers", runModel},
       {"triangulate", "2D keypoints (OpenPose JSON or .npz) + calibration -> 3D trajectories (.trc)", runTriangulate},
       {"reconstruct", "2D keypoints + calibration -> 3D trajectories fitted over time (B-spline; .trc)", runReconstruct},
+      {"fit", "3D marker trajectories (.trc) of a subject's trials -> body scales, marker offsets, joint angles (.mot)",
+       runFit},
+      {"ik", "joint angles (.mot) of trials for a known subject (per-frame IK, warm-started)", runIk},
       {"synth", "a synthetic gait-lab session with ground truth: 'mmc synth --out DIR [--config FILE] [--seed N]'",
        runSynth},
       {"eval", "score a reconstruction (GC, marker error, limits, noise, truth, walkway): 'mmc eval --truth DIR ...'",

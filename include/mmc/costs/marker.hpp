@@ -318,12 +318,16 @@ class CoordinateTermsCost : public ceres::CostFunction {
   std::vector<CoordinateTerm> terms_;
 };
 
-/// The soft limits of every unlocked coordinate with finite limits, each with `weight` (the published 5).
-inline std::vector<CoordinateTerm> softJointLimits(const kinematics::Model<double>& model, double weight) {
+/// The soft limits of every unlocked coordinate with finite limits, each with `weight` (the published 5), except
+/// the coordinates in `skip`: the root's six (where the body is in the room and which way it faces are not joint
+/// angles; OpenSim's pelvis_tz range of +-3 m is shorter than a walkway).
+inline std::vector<CoordinateTerm> softJointLimits(const kinematics::Model<double>& model, double weight,
+                                                   const std::vector<int>& skip = {}) {
   std::vector<CoordinateTerm> terms;
   for (int c = 0; c < model.numCoordinates(); ++c) {
     const auto& coordinate = model.coordinate(c);
     if (coordinate.locked || !(std::isfinite(coordinate.lower) || std::isfinite(coordinate.upper))) continue;
+    if (std::find(skip.begin(), skip.end(), c) != skip.end()) continue;
     terms.push_back({c, coordinate.lower, coordinate.upper, weight});
   }
   return terms;

@@ -30,7 +30,8 @@ namespace mmc::fit {
 /// The knobs of per-frame IK (defaults: the published soft limits, a 3 cm Huber knee).
 struct IkOptions {
   double huber_m = 0.03;            ///< delta of the Huber loss on the marker distance (m); +inf: least squares
-  bool soft_limits = true;          ///< soft joint limits on every unlocked coordinate with limits
+  /// Soft joint limits on every unlocked coordinate with limits but the root's (IkSolver::rootCoordinates()).
+  bool soft_limits = true;
   double joint_limit_weight = 5.0;  ///< their weight (the published pipeline's 5)
   std::vector<costs::CoordinateTerm> tasks;  ///< coordinate tasks (e.g. hold subtalar near 0)
   /// Weight of 0.5 w |q - q_prev|^2 toward the previous frame's solution when tracking (rad^-2 units as the
@@ -70,12 +71,14 @@ class IkSolver {
         free_coordinates_.push_back(c);
         ++num_free_;
       }
-    if (options_.soft_limits) terms_ = costs::softJointLimits(model, options_.joint_limit_weight);
-    for (const auto& t : options_.tasks) terms_.push_back(t);
     findRoot();
+    if (options_.soft_limits) terms_ = costs::softJointLimits(model, options_.joint_limit_weight, root_coordinates_);
+    for (const auto& t : options_.tasks) terms_.push_back(t);
   }
 
   const IkOptions& options() const { return options_; }
+  /// The coordinate terms of the cost: the soft limits and the tasks.
+  const std::vector<costs::CoordinateTerm>& coordinateTerms() const { return terms_; }
   /// The coordinates common to every marker's path (the pelvis' six for a full-body model), and among them the
   /// rotation about the axis closest to world Z at the default pose (the heading), -1 if none.
   const std::vector<int>& rootCoordinates() const { return root_coordinates_; }

@@ -203,6 +203,29 @@ inline TrialFit trackTrial(const kinematics::Model<double>& model, const Eigen::
   return out;
 }
 
+/// Fills the frames of `motion` with a non-finite coordinate by linear interpolation between the nearest finite
+/// frames of that coordinate (held at the ends), so that the motion can be written where a missing angle cannot be
+/// (.mot). Returns the number of frames that had a non-finite value; a coordinate with no finite frame is left.
+inline int interpolateMissingFrames(Motion& motion) {
+  int filled = 0;
+  for (int f = 0; f < motion.frames; ++f) filled += !motion.row(f).allFinite();
+  for (int c = 0; c < motion.numCoordinates(); ++c) {
+    int previous = -1;
+    for (int f = 0; f <= motion.frames; ++f) {
+      if (f < motion.frames && !std::isfinite(motion.at(f, c))) continue;
+      for (int g = previous + 1; g < f; ++g) {  // the gap (previous, f)
+        if (previous < 0 && f == motion.frames) break;
+        const double a = previous >= 0 ? motion.at(previous, c) : motion.at(f, c);
+        const double b = f < motion.frames ? motion.at(f, c) : a;
+        const double u = (previous >= 0 && f < motion.frames) ? double(g - previous) / (f - previous) : 0.0;
+        motion.at(g, c) = a + u * (b - a);
+      }
+      previous = f;
+    }
+  }
+  return filled;
+}
+
 namespace detail {
 
 /// The bilateral pairs of scale groups: names ending "_r" and "_l" with the same stem (right, left).
@@ -304,11 +327,7 @@ inline FitResult fitSubject(const kinematics::Model<double>& model, const std::v
     std::vector<int> locked;
     for (int c = 0; c < nq; ++c)
       if (model.coordinate(c).locked) locked.push_back(c);
-    const std::vector<costs::CoordinateTerm> limits =
-        options.ik.soft_limits ? costs::softJointLimits(model, options.ik.joint_limit_weight)
-                               : std::vector<costs::CoordinateTerm>{};
-    std::vector<costs::CoordinateTerm> terms = limits;
-    for (const auto& t : options.ik.tasks) terms.push_back(t);
+    const std::vector<costs::CoordinateTerm>& terms = solver.coordinateTerms();
     std::vector<bool> offset_used(nm, false), group_used(ng, false);
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
     auto jet_kinematics = options.autodiff ? std::make_shared<costs::JetKinematics<4>>(model) : nullptr;

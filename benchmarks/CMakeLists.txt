@@ -112,6 +112,18 @@ if(TARGET mmc::urdf AND TARGET mmc::toml AND TARGET mmc::ceres)
   endif()
 endif()
 
+# --- mmc_bench_fit: biomechanical fitting in the synthetic world (tables with --table), then timings --------------
+if(TARGET mmc::urdf AND TARGET mmc::toml AND TARGET mmc::ceres)
+  add_executable(mmc_bench_fit bench_fit.cpp)
+  target_link_libraries(mmc_bench_fit PRIVATE mmc::mmc mmc::urdf mmc::toml mmc::ceres benchmark::benchmark)
+  target_compile_definitions(mmc_bench_fit PRIVATE MMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  mmc_benchmark_flags(mmc_bench_fit)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(mmc_bench_fit PRIVATE -Wall -Wextra -Wpedantic)
+  endif()
+  add_test(NAME bench_fit_check COMMAND mmc_bench_fit --check-only)
+endif()
+
 # --- mmc_bench_mlp: one implicit-MLP training step at the published size against the sgemm peak; accuracy vs steps ---
 add_executable(mmc_bench_mlp bench_mlp.cpp)
 target_link_libraries(mmc_bench_mlp PRIVATE mmc::mmc benchmark::benchmark)

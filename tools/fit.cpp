@@ -78,11 +78,12 @@ nlohmann::json trialReport(const fit::TrialFit& trial, const std::string& name) 
   nlohmann::json frames = nlohmann::json::array();
   for (const auto& f : trial.frames)
     frames.push_back({{"solved", f.solved}, {"markers", f.markers}, {"rms_mm", io::jsonNumber(1000.0 * f.rms_m)},
-                      {"max_mm", io::jsonNumber(1000.0 * f.max_m)}, {"restarted", f.restarted}});
+                      {"max_mm", io::jsonNumber(1000.0 * f.max_m)}, {"restarted", f.restarted}, {"outliers", f.outliers}});
   return {{"trial", name},
           {"frames", trial.motion.frames},
           {"solved_frames", trial.solved_frames},
           {"restarted_frames", trial.restarted_frames},
+          {"outlier_points", trial.outlier_points},
           {"rms_mm", io::jsonNumber(1000.0 * trial.rms_m)},
           {"per_frame", frames}};
 }
@@ -90,7 +91,8 @@ nlohmann::json trialReport(const fit::TrialFit& trial, const std::string& name) 
 void printTrial(std::ostream& out, const fit::TrialFit& trial, const std::string& name, int interpolated) {
   out << "  " << name << ": " << trial.solved_frames << " of " << trial.motion.frames << " frames solved ("
       << interpolated << " interpolated in the .mot), marker RMS " << std::fixed << std::setprecision(1)
-      << 1000.0 * trial.rms_m << " mm, " << trial.restarted_frames << " tracking restarts\n";
+      << 1000.0 * trial.rms_m << " mm over the points kept, " << trial.outlier_points << " outlier points dropped, "
+      << trial.restarted_frames << " tracking restarts\n";
 }
 
 std::vector<MarkerTrajectories> readTrials(const FitCommandLine& cl) {

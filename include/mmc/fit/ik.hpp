@@ -44,6 +44,9 @@ struct IkOptions {
   /// Tracking: a warm-started frame whose RMS marker distance is above this (m) is solved cold as well, and the
   /// better of the two is kept.
   double restart_rms_m = 0.04;
+  /// Tracking: markers farther than this from the solved model marker (m) are outliers (a wrong detection, a swapped
+  /// side): dropped from the frame and the frame solved again, once; +inf: none dropped.
+  double outlier_m = 0.1;
 };
 
 /// The outcome of one frame.
@@ -55,6 +58,7 @@ struct FrameIk {
   double max_m = kNaN;      ///< the largest marker distance (m)
   double cost = kNaN;       ///< the final cost
   bool restarted = false;   ///< a cold solve was tried (tracking)
+  int outliers = 0;         ///< markers dropped as outliers (tracking)
 
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 };
@@ -96,8 +100,9 @@ class IkSolver {
   }
 
   /// Solves one frame without a start: the root coordinates first from the defaults on the root body's markers (all
-  /// markers when it has fewer than three), restarted with the heading at 0, 90, 180 and 270 degrees, then all
-  /// coordinates from the best. `q` is output only.
+  /// markers when it has fewer than three), restarted with the heading at 0, 90, 180 and 270 degrees; then from the
+  /// best, outward joint by joint (the coordinates of the bodies up to a path length, on their markers), then all
+  /// coordinates. `q` is output only.
   FrameIk solveCold(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                     const Eigen::VectorXd& weights, Eigen::VectorXd& q) {
     q = model_->defaultCoordinates();
@@ -125,28 +130,56 @@ class IkSolver {
         best = start;
       }
     }
-    q = best;
+    // Two ways on from the best root pose, the better kept: all coordinates at once; and outward from the root (the
+    // coordinates of the bodies whose paths have at most d coordinates, on their markers, for increasing d), so
+    // that a distal marker never pulls a proximal joint into a wrong branch (raised arms from arms down).
     std::vector<bool> all(model_->numCoordinates(), true);
+    q = best;
     FrameIk result = levenbergMarquardt(scales, offsets, targets, weights, q, nullptr, all, nullptr);
-    result.iterations += iterations;
+    iterations += result.iterations;
+    Eigen::VectorXd outward = best;
+    std::vector<bool> mask(model_->numCoordinates(), false), near(model_->numMarkers(), false);
+    for (std::size_t depth : marker_depths_) {
+      for (int m = 0; m < model_->numMarkers(); ++m) {
+        const auto& path = model_->supportCoordinates(model_->marker(m).body);
+        if (path.size() > depth) continue;
+        near[m] = true;
+        for (int c : path) mask[c] = true;
+      }
+      iterations += levenbergMarquardt(scales, offsets, targets, weights, outward, nullptr, mask, &near).iterations;
+    }
+    const FrameIk staged = levenbergMarquardt(scales, offsets, targets, weights, outward, nullptr, all, nullptr);
+    iterations += staged.iterations;
+    if (staged.solved && (!result.solved || staged.cost < result.cost)) {
+      result = staged;
+      q = outward;
+    }
+    result.iterations = iterations;
     return result;
   }
 
-  /// Tracking: a warm start from `q`, and a cold solve as well when the warm one ends above restart_rms_m.
+  /// Tracking: a warm start from `q`, and a cold solve as well when the warm one ends above restart_rms_m; in
+  /// either, markers beyond outlier_m dropped and the frame solved again. The better of warm and cold (by the cost
+  /// of all the frame's markers) is kept.
   FrameIk track(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                 const Eigen::VectorXd& weights, Eigen::VectorXd& q, bool have_start) {
     if (!have_start) {
-      FrameIk r = solveCold(scales, offsets, targets, weights, q);
+      FrameIk r = withoutOutliers(scales, offsets, targets, weights, q, nullptr, true);
       r.restarted = true;
       return r;
     }
     const Eigen::VectorXd previous = q;
-    FrameIk warm = solve(scales, offsets, targets, weights, q,
-                         options_.smoothness_weight > 0.0 ? &previous : nullptr);
+    FrameIk warm = withoutOutliers(scales, offsets, targets, weights, q,
+                                   options_.smoothness_weight > 0.0 ? &previous : nullptr, false);
     if (!warm.solved || warm.rms_m <= options_.restart_rms_m) return warm;
     Eigen::VectorXd cold_q;
-    FrameIk cold = solveCold(scales, offsets, targets, weights, cold_q);
-    if (cold.solved && cold.cost < warm.cost) {
+    FrameIk cold = withoutOutliers(scales, offsets, targets, weights, cold_q, nullptr, true);
+    const std::vector<int> none(model_->numCoordinates(), -1);
+    const double warm_cost = evaluate(scales, offsets, targets, weights, q, nullptr, none, 0, nullptr, false, nullptr);
+    const double cold_cost =
+        cold.solved ? evaluate(scales, offsets, targets, weights, cold_q, nullptr, none, 0, nullptr, false, nullptr)
+                    : std::numeric_limits<double>::infinity();
+    if (cold_cost < warm_cost) {
       q = cold_q;
       cold.restarted = true;
       cold.iterations += warm.iterations;
@@ -157,6 +190,31 @@ class IkSolver {
   }
 
  private:
+  /// solve() or solveCold(), then the markers beyond outlier_m dropped and the frame solved again from there.
+  FrameIk withoutOutliers(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
+                          const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous,
+                          bool cold) {
+    FrameIk r = cold ? solveCold(scales, offsets, targets, weights, q) : solve(scales, offsets, targets, weights, q, previous);
+    if (!r.solved || !(r.max_m > options_.outlier_m)) return r;
+    // data_ holds the markers at q (the last evaluation of the solve).
+    kinematics::computeMarkers(*model_, data_, q.data(), scales, offsets);
+    inliers_ = weights;
+    int dropped = 0;
+    for (int m = 0; m < model_->numMarkers(); ++m)
+      if (used(targets, weights, m, nullptr) && (data_.marker_positions.col(m) - targets.col(m)).norm() > options_.outlier_m) {
+        inliers_[m] = 0.0;
+        ++dropped;
+      }
+    if (usable(targets, inliers_, nullptr) < options_.min_markers) return r;
+    Eigen::VectorXd again = q;
+    FrameIk second = solve(scales, offsets, targets, inliers_, again, previous);
+    if (!second.solved) return r;
+    q = again;
+    second.iterations += r.iterations;
+    second.outliers = dropped;
+    return second;
+  }
+
   void checkInputs(const Eigen::Matrix3Xd& targets, const Eigen::VectorXd& weights, const Eigen::VectorXd& q) const {
     check(targets.cols() == model_->numMarkers() && weights.size() == model_->numMarkers(), "IkSolver",
           "expected targets and weights for the model's ", model_->numMarkers(), " markers, got ", targets.cols(),
@@ -189,6 +247,13 @@ class IkSolver {
       common = kept;
     }
     root_coordinates_ = common;
+    for (int m = 0; m < model.numMarkers(); ++m) {
+      const std::size_t depth = model.supportCoordinates(model.marker(m).body).size();
+      if (depth > common.size() &&
+          std::find(marker_depths_.begin(), marker_depths_.end(), depth) == marker_depths_.end())
+        marker_depths_.push_back(depth);
+    }
+    std::sort(marker_depths_.begin(), marker_depths_.end());
     for (int m = 0; m < model.numMarkers(); ++m)
       root_markers_[m] = model.supportCoordinates(model.marker(m).body).size() == common.size();
     // The heading: the root rotation whose axis is closest to world Z at the default pose.
@@ -355,10 +420,11 @@ class IkSolver {
   kinematics::Data<double> data_;
   std::vector<int> free_index_, free_coordinates_, root_coordinates_;
   std::vector<bool> root_markers_;
+  std::vector<std::size_t> marker_depths_;  ///< the distinct path lengths of the marker bodies beyond the root
   int num_free_ = 0, heading_ = -1;
   std::vector<costs::CoordinateTerm> terms_;
   Eigen::MatrixXd H_, A_;
-  Eigen::VectorXd g_, step_;
+  Eigen::VectorXd g_, step_, inliers_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 

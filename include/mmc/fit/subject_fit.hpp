@@ -101,7 +101,12 @@ struct FitOptions {
   double min_scale = 0.5, max_scale = 2.0;
   ceres::LinearSolverType linear_solver = ceres::DENSE_SCHUR;
   ceres::TrustRegionStrategyType trust_region = ceres::LEVENBERG_MARQUARDT;
-  int max_iterations = 100;
+  /// Iterations of the subject fit at most, and its relative cost-change tolerance. The tracking of step 4 refines
+  /// every pose afterwards, so the subject needs only converged scales and offsets: on the demo session's spline
+  /// reconstruction the joint angles and subject errors after 5, 10, 20 and 40 iterations agree within 0.2 degrees
+  /// and 0.2 mm while the time grows tenfold (DENSE_SCHUR, 0.3-0.5 s per iteration at 150 frames x 87 markers).
+  int max_iterations = 20;
+  double function_tolerance = 1e-5;
   int threads = 1;  ///< Ceres threads of the subject fit (the autodiff twin always runs on one)
   /// Use the autodiff twin of the marker residual (MarkerCostFunctor) instead of the analytic one: for comparison.
   bool autodiff = false;
@@ -116,6 +121,7 @@ struct TrialFit {
   std::vector<FrameIk> frames;
   int solved_frames = 0;
   int restarted_frames = 0;   ///< frames where tracking fell back to a cold start
+  int outlier_points = 0;     ///< points dropped as outliers (IkOptions::outlier_m)
   double rms_m = kNaNFit;     ///< RMS marker distance over all solved frames and markers (m)
   static constexpr double kNaNFit = std::numeric_limits<double>::quiet_NaN();
 };
@@ -128,6 +134,7 @@ struct FitResult {
   std::vector<TrialFit> trials;
   std::vector<int> sample_frames_per_trial;  ///< how many frames of each trial the subject fit used
   ceres::Solver::Summary summary;            ///< of the subject fit (step 3)
+  int sample_outliers = 0;                   ///< sampled points left out of step 3 as outliers
   /// Per model marker: RMS distance over every solved frame of every trial (m), and the frame count; NaN / 0 for
   /// markers without data.
   std::vector<double> marker_rms_m;
@@ -190,6 +197,7 @@ inline TrialFit trackTrial(const kinematics::Model<double>& model, const Eigen::
       out.motion.row(f) = q;
       ++out.solved_frames;
       out.restarted_frames += r.restarted && have_start;
+      out.outlier_points += r.outliers;
       sum_sq += r.rms_m * r.rms_m * r.markers;
       count += r.markers;
       have_start = true;
@@ -199,7 +207,7 @@ inline TrialFit trackTrial(const kinematics::Model<double>& model, const Eigen::
     out.frames.push_back(r);
     if (progress && (f % 30 == 29 || f + 1 == trajectories.frames)) progress(stage, f + 1, trajectories.frames);
   }
-  out.rms_m = count ? std::sqrt(sum_sq / count) : TrialFit::kNaNFit;
+  out.rms_m = count ? std::sqrt(sum_sq / count) : TrialFit::kNaNFit;  // over the points kept (not the outliers)
   return out;
 }
 
@@ -298,6 +306,7 @@ inline FitResult fitSubject(const kinematics::Model<double>& model, const std::v
   std::vector<Eigen::VectorXd> q(samples.size(), model.defaultCoordinates());
   std::vector<Eigen::Matrix3Xd> sample_targets(samples.size());
   std::vector<Eigen::VectorXd> sample_weights(samples.size());
+  kinematics::Data<double> fk(model);
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const auto& s = samples[i];
     frameTargets(model, trials[s.trial], bindings[s.trial], s.frame, options.min_confidence, sample_targets[i],
@@ -305,6 +314,15 @@ inline FitResult fitSubject(const kinematics::Model<double>& model, const std::v
     const bool warm = i > 0 && samples[i - 1].trial == s.trial;
     if (warm) q[i] = q[i - 1];
     solver.track(scales.data(), offsets.data(), sample_targets[i], sample_weights[i], q[i], warm);
+    // Points the sample IK found to be outliers stay out of the subject fit.
+    kinematics::computeMarkers(model, fk, q[i].data(), scales.data(), offsets.data());
+    for (int m = 0; m < nm; ++m)
+      if (sample_weights[i][m] > 0.0 &&
+          (fk.marker_positions.col(m) - sample_targets[i].col(m)).norm() > options.ik.outlier_m)
+      {
+        sample_weights[i][m] = 0.0;
+        ++result.sample_outliers;
+      }
     if (progress && (i % 30 == 29 || i + 1 == samples.size()))
       progress("sample IK", static_cast<int>(i + 1), static_cast<int>(samples.size()));
   }
@@ -396,7 +414,7 @@ inline FitResult fitSubject(const kinematics::Model<double>& model, const std::v
     solver_options.trust_region_strategy_type = options.trust_region;
     solver_options.max_num_iterations = options.max_iterations;
     solver_options.num_threads = options.autodiff ? 1 : options.threads;
-    solver_options.function_tolerance = 1e-8;
+    solver_options.function_tolerance = options.function_tolerance;
     solver_options.logging_type = ceres::SILENT;
     if (options.linear_solver == ceres::DENSE_SCHUR || options.linear_solver == ceres::SPARSE_SCHUR ||
         options.linear_solver == ceres::ITERATIVE_SCHUR)

@@ -202,11 +202,11 @@ void tables(bool quick) {
     printRow(name, fitAndScore(s, rec.markers, o));
   }
   printHeader("joint limits: seed 1, 10 s, spline reconstruction");
-  for (double weight : {5.0, 0.0}) {
+  for (int mode = 0; mode < 3; ++mode) {
     fit::FitOptions o;
-    o.ik.soft_limits = weight > 0.0;
-    o.ik.joint_limit_weight = weight;
-    printRow(weight > 0.0 ? "soft limits, weight 5" : "no limits", fitAndScore(s, rec.markers, o));
+    o.ik.soft_limits = mode == 0;
+    o.ik.hard_limits = mode == 1;
+    printRow(mode == 0 ? "soft limits, weight 5" : mode == 1 ? "hard limits" : "no limits", fitAndScore(s, rec.markers, o));
   }
 }
 

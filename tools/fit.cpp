@@ -47,6 +47,7 @@ struct FitCommandLine {
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     app.add_flag("--no-limits", no_limits, "no joint limit term");
+    app.add_flag("--hard-limits", options.ik.hard_limits, "hold the coordinates inside their ranges (no soft term)");
     app.add_option("--min-confidence", options.min_confidence, "points at or below this confidence are not used")
         ->check(CLI::Range(0.0, 1.0))
         ->capture_default_str();

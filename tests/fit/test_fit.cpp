@@ -310,6 +310,31 @@ TEST(IkSolver, HuberLossResistsOneWrongMarkerAndTooFewMarkersAreRefused) {
   EXPECT_FALSE(solver.solve(c.scales.data(), c.offsets.data(), clean, few, q).solved);
 }
 
+TEST(IkSolver, HardLimitsHoldTheRangeSoftLimitsPullTowardItNoneFollowsTheMarkers) {
+  IkCase c;
+  std::mt19937 rng(9);
+  Eigen::VectorXd truth = randomPose(c.model, rng, 0.1);
+  const int knee = c.model.findCoordinate("knee_angle_r");
+  const double upper = c.model.coordinate(knee).upper;
+  truth[knee] = upper + 0.3;  // markers of a knee bent 0.3 rad past its range
+  c.markersAt(truth);
+  auto solvedKnee = [&](bool soft, bool hard) {
+    fit::IkOptions o;
+    o.soft_limits = soft;
+    o.hard_limits = hard;
+    fit::IkSolver solver(c.model, o);
+    Eigen::VectorXd q = truth;
+    q[knee] = upper - 0.2;
+    EXPECT_TRUE(solver.solve(c.scales.data(), c.offsets.data(), c.targets, c.weights, q).solved);
+    return q[knee];
+  };
+  EXPECT_NEAR(solvedKnee(false, false), upper + 0.3, 1e-6);
+  EXPECT_LE(solvedKnee(false, true), upper + 1e-12);
+  const double soft = solvedKnee(true, false);
+  EXPECT_GT(soft, upper + 0.01);
+  EXPECT_LT(soft, upper + 0.29);
+}
+
 // --- the subject fit ----------------------------------------------------------------------------------------------
 
 /// A walking-like motion: sinusoids on the legs, arms, pelvis and trunk, moving forward at 1 m/s.

@@ -135,10 +135,16 @@ TEST(Evaluation, TheTrueMotionsModelMarkersAreTheTrueMarkersAndReprojectOntoTheD
   ASSERT_TRUE(ev.pose_noise_seed.has_value() && ev.true_pose_noise_seed.has_value());
   EXPECT_NEAR(ev.pose_noise_seed->value.value, handPoseNoiseSeed(s.session.walk.motion), 1e-12);
   EXPECT_NEAR(ev.true_pose_noise_seed->value.value, ev.pose_noise_seed->value.value, 1e-12);
-  // Gait: footfalls from the model markers and from the true markers; the walkway's are all matched by timing.
-  ASSERT_EQ(ev.gait.size(), 2u);
+  // Gait: footfalls from the model markers, the fitted body's feet (the model's placements on the subject's bodies),
+  // the true markers and the true body's feet; the walkway's are all matched by timing.
+  ASSERT_EQ(ev.gait.size(), 4u);
   EXPECT_EQ(ev.gait[0].source, "model markers");
-  EXPECT_EQ(ev.gait[1].source, "true markers");
+  EXPECT_EQ(ev.gait[1].source, "model feet");
+  EXPECT_EQ(ev.gait[2].source, "true markers");
+  EXPECT_EQ(ev.gait[3].source, "true body feet");
+  // The true body's feet are the true markers without their displacements on the body: same strides within 5 mm.
+  ASSERT_TRUE(ev.gait[3].walkway.has_value() && ev.gait[3].walkway->stride_length_m.valid);
+  EXPECT_LT(ev.gait[3].walkway->stride_length_m.max_abs, 0.005);
   EXPECT_GE(ev.gait[0].footfalls.size(), 3u);
   ASSERT_TRUE(ev.gait[0].walkway.has_value());
   EXPECT_EQ(ev.gait[0].walkway->matches.size(), ev.gait[0].footfalls.size());

@@ -33,6 +33,9 @@ struct IkOptions {
   /// Soft joint limits on every unlocked coordinate with limits but the root's (IkSolver::rootCoordinates()).
   bool soft_limits = true;
   double joint_limit_weight = 5.0;  ///< their weight (the published pipeline's 5)
+  /// Hard limits instead (for comparison, as the published ablation): coordinates held inside their range, steps
+  /// projected onto it (IK) or Ceres parameter bounds (the subject fit); the root's coordinates stay free.
+  bool hard_limits = false;
   std::vector<costs::CoordinateTerm> tasks;  ///< coordinate tasks (e.g. hold subtalar near 0)
   /// Weight of 0.5 w |q - q_prev|^2 toward the previous frame's solution when tracking (rad^-2 units as the
   /// limits; 0: off).
@@ -76,13 +79,18 @@ class IkSolver {
         ++num_free_;
       }
     findRoot();
-    if (options_.soft_limits) terms_ = costs::softJointLimits(model, options_.joint_limit_weight, root_coordinates_);
+    if (options_.hard_limits)
+      hard_ = costs::softJointLimits(model, 1.0, root_coordinates_);
+    else if (options_.soft_limits)
+      terms_ = costs::softJointLimits(model, options_.joint_limit_weight, root_coordinates_);
     for (const auto& t : options_.tasks) terms_.push_back(t);
   }
 
   const IkOptions& options() const { return options_; }
   /// The coordinate terms of the cost: the soft limits and the tasks.
   const std::vector<costs::CoordinateTerm>& coordinateTerms() const { return terms_; }
+  /// With hard_limits: the ranges the coordinates are held in.
+  const std::vector<costs::CoordinateTerm>& hardLimits() const { return hard_; }
   /// The coordinates common to every marker's path (the pelvis' six for a full-body model), and among them the
   /// rotation about the axis closest to world Z at the default pose (the heading), -1 if none.
   const std::vector<int>& rootCoordinates() const { return root_coordinates_; }
@@ -390,6 +398,8 @@ class IkSolver {
         step_ = llt_.solve(-g_);
         trial = q;
         for (int i = 0; i < n; ++i) trial[coordinates[i]] += step_[i];
+        if (options_.hard_limits)
+          for (const costs::CoordinateTerm& t : hard_) trial[t.coordinate] = std::clamp(trial[t.coordinate], t.lower, t.upper);
         const double trial_cost =
             evaluate(scales, offsets, targets, weights, trial, previous, index, n, subset, false, nullptr);
         if (std::isfinite(trial_cost) && trial_cost <= cost) {
@@ -422,7 +432,7 @@ class IkSolver {
   std::vector<bool> root_markers_;
   std::vector<std::size_t> marker_depths_;  ///< the distinct path lengths of the marker bodies beyond the root
   int num_free_ = 0, heading_ = -1;
-  std::vector<costs::CoordinateTerm> terms_;
+  std::vector<costs::CoordinateTerm> terms_, hard_;
   Eigen::MatrixXd H_, A_;
   Eigen::VectorXd g_, step_, inliers_;
   Eigen::LLT<Eigen::MatrixXd> llt_;

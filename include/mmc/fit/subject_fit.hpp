@@ -374,6 +374,12 @@ inline FitResult fitSubject(const kinematics::Model<double>& model, const std::v
       if (!problem.HasParameterBlock(q[i].data())) continue;
       if (!terms.empty()) problem.AddResidualBlock(new costs::CoordinateTermsCost(nq, terms), nullptr, q[i].data());
       if (!locked.empty()) problem.SetManifold(q[i].data(), new ceres::SubsetManifold(nq, locked));
+      for (const costs::CoordinateTerm& t : solver.hardLimits()) {
+        // The sample IK projected onto the range already; bounds need a start inside them.
+        q[i][t.coordinate] = std::clamp(q[i][t.coordinate], t.lower, t.upper);
+        problem.SetParameterLowerBound(q[i].data(), t.coordinate, t.lower);
+        problem.SetParameterUpperBound(q[i].data(), t.coordinate, t.upper);
+      }
       ordering->AddElementToGroup(q[i].data(), 0);
     }
     for (int g = 0; g < ng; ++g) {

@@ -91,7 +91,7 @@ struct DistanceSummary {
 
 /// Gait from one source of trajectories (the result's model markers, its keypoints, or the true markers).
 struct GaitEvaluation {
-  std::string source;  ///< "model markers", "keypoints", "true markers"
+  std::string source;  ///< "model markers", "keypoints", "model feet", "true markers", "true body feet"
   GaitMarkerNames markers;
   GaitEvents events;
   std::vector<Footfall> footfalls;  ///< Zeni et al. 2008 events, heel = median heel over stance
@@ -153,6 +153,17 @@ struct Evaluation {
 namespace detail {
 
 inline constexpr double kMinStepTime = 0.2;  // s
+
+/// The model's markers at their model placement (not the subject's offsets) on the subject's scaled bodies.
+inline MarkerTrajectories bodyPoints(const kinematics::Model<double>& model, const Motion& motion,
+                                     const Subject& subject) {
+  Subject placed = subject;
+  for (int m = 0; m < placed.numMarkers(); ++m) {
+    const int k = model.findMarker(placed.marker_names[m]);
+    if (k >= 0) placed.marker_offsets.col(m) = model.marker(k).offset;
+  }
+  return modelMarkerTrajectories(model, motion, &placed);
+}
 inline constexpr double kMaxStepTime = 2.0;  // s
 
 inline DistanceSummary distanceSummary(const MarkerTrajectories& a, const MarkerTrajectories& b,
@@ -324,9 +335,20 @@ inline Evaluation evaluate(const EvaluationInputs& in, const EvaluationOptions& 
   } else {
     ev.notes.push_back("gait: the " + gait_source_name + " have no heel, toe and pelvis markers");
   }
+  // The fitted body's feet: the heel, toe and pelvis points where the model places those markers (scaled with the
+  // subject's bodies, without the fitted marker offsets), so that a marker the fit placed 2 cm off on one foot does
+  // not move the steps; and the same points on the true body for reference.
+  if (model_markers && in.subject && names) {
+    const MarkerTrajectories feet = detail::bodyPoints(*in.model, *in.motion, *in.subject);
+    ev.gait.push_back(detail::evaluateGait("model feet", feet, *names, in.walkway, options));
+  }
   if (in.true_markers) {
     if (const auto true_names = detail::gaitMarkersFor(*in.true_markers, options.gait_markers))
       ev.gait.push_back(detail::evaluateGait("true markers", *in.true_markers, *true_names, in.walkway, options));
+  }
+  if (in.model && in.true_motion && in.true_subject && names) {
+    const MarkerTrajectories feet = detail::bodyPoints(*in.model, *in.true_motion, *in.true_subject);
+    ev.gait.push_back(detail::evaluateGait("true body feet", feet, *names, in.walkway, options));
   }
 
   // Gait cycles of the motion, between its own heel strikes; the truth's between the walkway's (or its own events).
@@ -350,8 +372,9 @@ inline Evaluation evaluate(const EvaluationInputs& in, const EvaluationOptions& 
           if (in.walkway) {
             for (const Footfall& f : *in.walkway)
               if (f.side == side) strikes.push_back(f.heel_strike_time);
-          } else if (ev.gait.size() > 1) {
-            strikes = ev.gait.back().events.side(side).heel_strikes;
+          } else {
+            for (const GaitEvaluation& g : ev.gait)
+              if (g.source == "true markers") strikes = g.events.side(side).heel_strikes;
           }
           if (!strikes.empty()) {
             // Both motions between the same heel strikes, so that event timing does not count as angle error.

@@ -15,6 +15,7 @@ option(MMC_BUILD_TESTS "Build the mmc tests" ${MMC_TOP_LEVEL})
 option(MMC_BUILD_BENCHMARKS "Build the mmc benchmarks" ${MMC_TOP_LEVEL})
 option(MMC_BUILD_TOOLS "Build the mmc command-line tool" ${MMC_TOP_LEVEL})
 option(MMC_INSTALL "Generate the install target" ${MMC_TOP_LEVEL})
+option(MMC_BUILD_EXAMPLES "Build the examples (run as tests)" ${MMC_TOP_LEVEL})
 
 if(MMC_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -120,6 +121,9 @@ if(MMC_BUILD_TOOLS)
 endif()
 if(MMC_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
+endif()
+if(MMC_BUILD_EXAMPLES AND MMC_BUILD_TESTS)
+  add_subdirectory(examples)
 endif()
 
 # --- install and package config -----------------------------------------------------------------------

@@ -123,6 +123,27 @@ Row fitAndScore(const synth::SyntheticSession& s, const MarkerTrajectories& inpu
   return row;
 }
 
+/// Tracking only, with the true subject's scales and marker offsets (the published ablation's "known subject").
+Row trackKnownSubject(const synth::SyntheticSession& s, const MarkerTrajectories& input) {
+  const auto& model = movi87().model;
+  const Subject& truth = s.sets.front().subject.body;
+  Eigen::Matrix3Xd scales = Eigen::Matrix3Xd::Ones(3, model.numScaleGroups()), offsets = model.markerOffsets();
+  for (int g = 0; g < truth.numScaleGroups(); ++g)
+    scales.col(model.findScaleGroup(truth.scale_group_names[g])) = truth.group_scales.col(g);
+  for (int m = 0; m < truth.numMarkers(); ++m)
+    if (model.findMarker(truth.marker_names[m]) >= 0) offsets.col(model.findMarker(truth.marker_names[m])) = truth.marker_offsets.col(m);
+  const auto start = std::chrono::steady_clock::now();
+  const fit::TrialFit t = fit::trackTrial(model, scales, offsets, input, fit::bindMarkers(model, input, "input"), {});
+  Row row;
+  row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  row.angles = angleFigures(t.motion, s.walk.motion);
+  row.scale_error = 0.0;
+  Subject known = truth;
+  row.offset_vs_aim_mm = meanDistanceMm(metrics::modelMarkerTrajectories(model, t.motion, &known), s.sets.front().observations.aim);
+  row.marker_rms_mm = 1000.0 * t.rms_m;
+  return row;
+}
+
 void printRow(const std::string& name, const Row& r) {
   std::printf("%-34s %8.2f %8.2f %8.2f %-16s %7.1f %%  %8.1f %8.1f %6d %10.4g %7.2f\n", name.c_str(),
               r.angles.flexion_mean, r.angles.flexion_max, r.angles.other_max, r.angles.other_worst.c_str(),
@@ -160,6 +181,14 @@ void tables(bool quick) {
       printRow(std::string(trajectory::methodName(method)) + " reconstruction" + tag,
                fitAndScore(s, rec.markers, {}));
     }
+  }
+  printHeader("scaling from the dynamic trial vs a known subject (seed 1, 10 s, spline reconstruction): tracking only");
+  {
+    const synth::SyntheticSession s = session(1, 10.0);
+    trajectory::ReconstructionOptions ro;
+    const auto rec = trajectory::reconstruct(s.rig, s.sets.front().observations.subject, movi87().keypoints, ro);
+    printRow("fitted subject", fitAndScore(s, rec.markers, {}));
+    printRow("known subject (true scales, offsets)", trackKnownSubject(s, rec.markers));
   }
   printHeader("solver settings: seed 1, 10 s, spline reconstruction");
   const synth::SyntheticSession s = session(1, 10.0);

@@ -420,6 +420,30 @@ TEST(FitSubject, RecoversScalesOffsetsAndAnglesOfAKnownSubjectFromExactMarkers) 
   }
 }
 
+TEST(FitSubject, OneSubjectOverTwoTrials) {
+  const auto& model = movi();
+  std::mt19937 rng(17);
+  const Subject truth = perturbedSubject(model, rng, 1.02);
+  Motion second = testMotion(model, 20, 30.0);
+  for (int f = 0; f < second.frames; ++f) second.at(f, model.findCoordinate("pelvis_rotation")) += 3.0;  // walking back
+  std::vector<MarkerTrajectories> trials{exactMarkers(model, testMotion(model, 25, 30.0), truth),
+                                         exactMarkers(model, second, truth)};
+  fit::FitOptions options;
+  options.max_sample_frames = 30;
+  const fit::FitResult r = fit::fitSubject(model, trials, options, {}, {"out", "back"});
+  ASSERT_EQ(r.trials.size(), 2u);
+  ASSERT_EQ(r.sample_frames_per_trial.size(), 2u);
+  EXPECT_GT(r.sample_frames_per_trial[0], 10);
+  EXPECT_GT(r.sample_frames_per_trial[1], 10);
+  EXPECT_EQ(r.sample_frames_per_trial[0] + r.sample_frames_per_trial[1], 30);
+  for (const auto& t : r.trials) {
+    EXPECT_EQ(t.solved_frames, t.motion.frames);
+    EXPECT_LT(t.rms_m, 0.012);  // exact markers displaced up to 1.5 cm per axis, held by the offset priors: 8.6 mm
+  }
+  const int c = model.findCoordinate("pelvis_rotation");
+  EXPECT_NEAR(std::remainder(r.trials[1].motion.at(5, c) - second.at(5, c), 2.0 * 3.14159265358979), 0.0, 0.05);
+}
+
 TEST(FitSubject, AutodiffAndAnalyticGiveTheSameSubject) {
   const auto& model = movi();
   std::mt19937 rng(13);

@@ -41,8 +41,8 @@ struct IkOptions {
   /// limits; 0: off).
   double smoothness_weight = 0.0;
   int max_iterations = 50;
-  double function_tolerance = 1e-10;  ///< stop when the relative cost decrease is below this
-  double step_tolerance = 1e-9;       ///< stop when the largest coordinate step is below this (rad, m)
+  double function_tolerance = 1e-6;   ///< stop when the relative cost decrease is below this (Ceres default)
+  double step_tolerance = 1e-6;       ///< stop when the largest coordinate step is below this (rad, m)
   int min_markers = 6;                ///< fewer usable markers in a frame: not solved
   /// Tracking: a warm-started frame whose RMS marker distance is above this (m) is solved cold as well, and the
   /// better of the two is kept.
@@ -69,7 +69,15 @@ struct FrameIk {
 /// Per-frame IK for one model. Holds its own kinematics Data and scratch: one solver per thread.
 class IkSolver {
  public:
-  IkSolver(const kinematics::Model<double>& model, IkOptions options) : model_(&model), options_(std::move(options)), data_(model) {
+  IkSolver(const kinematics::Model<double>& model, IkOptions options)
+      : model_(&model), options_(std::move(options)), data_(model), body_sums_(model.numBodies()) {
+    int longest = 0;
+    for (int b = 0; b < model.numBodies(); ++b)
+      longest = std::max(longest, static_cast<int>(model.supportCoordinates(b).size()));
+    G_.resize(6, longest);
+    MG_.resize(6, longest);
+    Hb_.resize(longest, longest);
+    gb_.resize(longest);
     const int nq = model.numCoordinates();
     free_index_.assign(nq, -1);
     for (int c = 0; c < nq; ++c)
@@ -292,7 +300,7 @@ class IkSolver {
     const kinematics::Model<double>& model = *model_;
     kinematics::computeMarkers(model, data_, q.data(), scales, offsets);
     if (build) {
-      kinematics::computeMarkerJacobians(model, data_, q.data());
+      kinematics::computeBodyJacobians(model, data_, q.data());
       H_.setZero(n, n);
       g_.setZero(n);
     }
@@ -314,23 +322,55 @@ class IkSolver {
       max_d = std::max(max_d, std::sqrt(s));
       ++count;
       if (!build) continue;
+      // Per body sums, so that the normal equations are assembled once per body, not per marker: with the body's
+      // support columns W (angular) and V (linear), marker m's Jacobian is J_m = V - [p_m]x W, hence
+      //   sum_m w_m J_m' J_m = G' [[s I, -A], [-A', B]] G,   G = [V; W],  s = sum w, A = sum w [p]x, B = sum w [p]x'[p]x
+      //   sum_m w_m J_m' e_m = V' sum w e - W' sum w [p]x' e          ([p]x' e = e x p)
       const double w = weights[m] * rho1;
-      const auto& coords = model.supportCoordinates(model.marker(m).body);
-      const double* J = data_.marker_jacobian.data() + 3 * model.markerJacobianOffset(m);
-      const int k = static_cast<int>(coords.size());
-      for (int a = 0; a < k; ++a) {
-        const int ia = index[coords[a]];
-        if (ia < 0) continue;
-        const double* Ja = J + 3 * a;
-        g_[ia] += w * (Ja[0] * e[0] + Ja[1] * e[1] + Ja[2] * e[2]);
-        for (int b = 0; b <= a; ++b) {
-          const int ib = index[coords[b]];
-          if (ib < 0) continue;
-          const double* Jb = J + 3 * b;
-          const double h = w * (Ja[0] * Jb[0] + Ja[1] * Jb[1] + Ja[2] * Jb[2]);
-          H_(ia, ib) += h;
-          if (ia != ib) H_(ib, ia) += h;
+      const int b = model.marker(m).body;
+      const Eigen::Vector3d p = data_.marker_positions.col(m);
+      Eigen::Matrix3d P;
+      P << 0.0, -p.z(), p.y(), p.z(), 0.0, -p.x(), -p.y(), p.x(), 0.0;
+      BodySums& sums = body_sums_[b];
+      sums.weight += w;
+      sums.A += w * P;
+      sums.B.noalias() += (w * p.squaredNorm()) * Eigen::Matrix3d::Identity() - (w * p) * p.transpose();  // [p]x'[p]x
+      sums.e += w * e;
+      sums.pe += w * e.cross(p);
+      sums.used = true;
+    }
+    if (build) {
+      for (int b : model.bodiesWithMarkers()) {
+        BodySums& sums = body_sums_[b];
+        if (!sums.used) continue;
+        const auto& coords = model.supportCoordinates(b);
+        const int k = static_cast<int>(coords.size());
+        auto G = G_.leftCols(k);
+        G.topRows<3>() = data_.body_linear[b];
+        G.bottomRows<3>() = data_.body_angular[b];
+        Eigen::Matrix<double, 6, 6> M;
+        M.topLeftCorner<3, 3>() = sums.weight * Eigen::Matrix3d::Identity();
+        M.topRightCorner<3, 3>() = -sums.A;
+        M.bottomLeftCorner<3, 3>() = -sums.A.transpose();
+        M.bottomRightCorner<3, 3>() = sums.B;
+        // Small sizes (k <= ~16): coefficient-wise products, no GEMM blocking and no allocation.
+        auto MG = MG_.leftCols(k);
+        MG.noalias() = M.lazyProduct(G);
+        auto Hb = Hb_.topLeftCorner(k, k);
+        Hb.noalias() = G.transpose().lazyProduct(MG);
+        auto gb = gb_.head(k);
+        gb.noalias() = data_.body_linear[b].transpose().lazyProduct(sums.e);
+        gb.noalias() -= data_.body_angular[b].transpose().lazyProduct(sums.pe);
+        for (int a = 0; a < k; ++a) {
+          const int ia = index[coords[a]];
+          if (ia < 0) continue;
+          g_[ia] += gb[a];
+          for (int c = 0; c < k; ++c) {
+            const int ic = index[coords[c]];
+            if (ic >= 0) H_(ia, ic) += Hb(a, c);
+          }
         }
+        sums = BodySums();
       }
     }
     for (const costs::CoordinateTerm& t : terms_) {
@@ -425,6 +465,14 @@ class IkSolver {
     return result;
   }
 
+  /// Per body, the weighted sums of its markers' terms in the normal equations (see evaluate()).
+  struct BodySums {
+    double weight = 0.0;
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero(), B = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d e = Eigen::Vector3d::Zero(), pe = Eigen::Vector3d::Zero();
+    bool used = false;
+  };
+
   const kinematics::Model<double>* model_;
   IkOptions options_;
   kinematics::Data<double> data_;
@@ -434,7 +482,10 @@ class IkSolver {
   int num_free_ = 0, heading_ = -1;
   std::vector<costs::CoordinateTerm> terms_, hard_;
   Eigen::MatrixXd H_, A_;
-  Eigen::VectorXd g_, step_, inliers_;
+  Eigen::VectorXd g_, step_, inliers_, gb_;
+  std::vector<BodySums> body_sums_;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> G_, MG_;  ///< sized for the longest support path
+  Eigen::MatrixXd Hb_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 

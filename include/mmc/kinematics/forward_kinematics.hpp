@@ -271,13 +271,13 @@ void computeDofColumns(const Model<S>& model, Data<S>& data, const S* q) {
   }
 }
 
-/// Compact Jacobians of all marker positions with respect to q, into data.marker_jacobian (see Data). Requires
-/// forwardKinematics and computeMarkerPositions for the same q (and scales, offsets): q is passed again for the
-/// derivatives of the axis functions and must be the same array. Each column is
-/// dof_linear + dof_angular x p summed over the dofs of that coordinate on the marker's path.
+/// The spatial Jacobian columns of every body that carries markers (data.body_angular, data.body_linear: one column
+/// per coordinate of Model::supportCoordinates(body)) for the pose of the last forwardKinematics call with the same
+/// q. A point p fixed on body b moves by body_linear + body_angular x p per unit coordinate rate, so the Jacobian of
+/// any point on the body follows without the per-marker blocks (what per-body sums of marker terms use).
 template <typename S>
-void computeMarkerJacobians(const Model<S>& model, Data<S>& data, const S* q) {
-  check(data.fits(model), "computeMarkerJacobians", "the Data was built for another model");
+void computeBodyJacobians(const Model<S>& model, Data<S>& data, const S* q) {
+  check(data.fits(model), "computeBodyJacobians", "the Data was built for another model");
   computeDofColumns(model, data, q);
   // Per body with markers, its support columns (angular W and linear V, one per coordinate on its path); then
   // each marker's block is V - [p]x W, one small dense product.
@@ -294,6 +294,15 @@ void computeMarkerJacobians(const Model<S>& model, Data<S>& data, const S* q) {
       }
     }
   }
+}
+
+/// Compact Jacobians of all marker positions with respect to q, into data.marker_jacobian (see Data). Requires
+/// forwardKinematics and computeMarkerPositions for the same q (and scales, offsets): q is passed again for the
+/// derivatives of the axis functions and must be the same array. Each column is
+/// dof_linear + dof_angular x p summed over the dofs of that coordinate on the marker's path.
+template <typename S>
+void computeMarkerJacobians(const Model<S>& model, Data<S>& data, const S* q) {
+  computeBodyJacobians(model, data, q);
   const int nm = model.numMarkers();
   for (int m = 0; m < nm; ++m) {
     const int b = model.markerBodies()[m];

@@ -18,7 +18,7 @@ namespace mmc::tools {
 namespace {
 
 namespace fs = std::filesystem;
-using test::run;
+using tool_test::run;
 
 /// RMSE (deg) of one coordinate of `result` against `truth` over the frames both have.
 double rmseDeg(const Motion& result, const Motion& truth, const std::string& name) {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-namespace mmc::tools::test {
+namespace mmc::tools::tool_test {
 
 struct Result {
   int code = -1;
@@ -23,4 +23,4 @@ inline Result run(CommandFunction command, const std::vector<std::string>& args)
   return r;
 }
 
-}  // namespace mmc::tools::test
+}  // namespace mmc::tools::tool_test

@@ -15,8 +15,8 @@
 // - footfalls found / walkway, and step / stride / width errors (mean +- sigma_IQR, mm) against the walkway;
 // - seconds: wall time of the reconstruction per 10 s trial on this machine (one thread).
 //
-// Usage: mmc_bench_reconstruct [--table-only] [--quick] [--methods spline,robust,...] [Google Benchmark flags].
-// --quick: the default scenario only. Exits 1 if the spline fit is not better than robust triangulation on the
+// Usage: see --help (kHelp at the bottom): --table-only, --quick (the default scenario only), --diagnose (where the
+// errors are), --methods=, --seeds=, --set=NAME=VALUE (change a ReconstructionOptions field), Google Benchmark flags. Exits 1 if the spline fit is not better than robust triangulation on the
 // default scenario's median and p95 (a broken fit).
 #include <mmc/io/load_model.hpp>
 #include <mmc/io/model_files.hpp>
@@ -45,7 +45,10 @@ namespace {
 using namespace mmc;
 
 const std::string kModels = std::string(MMC_SOURCE_DIR) + "/models/";
-const std::vector<std::uint64_t> kSeeds = {1, 2, 3};
+std::vector<std::uint64_t> g_seeds = {1, 2, 3};
+/// The options every run starts from (ReconstructionOptions{} unless --set changes them); the method is set per row.
+trajectory::ReconstructionOptions g_options;
+bool g_diagnose = false;
 
 synth::KeypointSetModel keypointSetModel(const std::string& name, const std::string& file) {
   synth::KeypointSetModel m;
@@ -108,6 +111,149 @@ struct Figures {
 
 void append(std::vector<double>& to, const std::vector<double>& from) { to.insert(to.end(), from.begin(), from.end()); }
 
+/// --diagnose: where the large errors are, pooled over the seeds of the default scenario, per method.
+struct Diagnosis {
+  struct Bin {
+    std::vector<double> errors_mm;
+    std::size_t missing = 0;  // seen by >= 2 confident cameras within 0.5 s, but not reported
+  };
+  std::map<std::string, Bin> bins;  // "<group>: <bin>"
+  std::map<std::string, Bin> keypoints;
+  std::vector<std::pair<double, std::string>> worst;  // error, description
+};
+std::map<trajectory::ReconstructionMethod, Diagnosis> g_diagnosis;
+
+void collectDiagnosis(const synth::SyntheticSession& session, const MarkerTrajectories& keypoints,
+                      trajectory::ReconstructionMethod method) {
+  Diagnosis& d = g_diagnosis[method];
+  const synth::Observations& o = session.sets.front().observations;
+  const Detections& det = o.subject;
+  const MarkerTrajectories& aim = o.aim;
+  const int F = keypoints.frames, K = keypoints.numMarkers(), C = det.numCameras();
+  const std::vector<char> seen = trajectory::detail::supportMask(det, 0.5, static_cast<int>(0.5 * det.fps), 2);
+  for (int f = 0; f < F; ++f) {
+    int swapped = 0;
+    for (int c = 0; c < C; ++c) swapped += o.identity_swapped[static_cast<std::size_t>(f) * C + c] != 0;
+    for (int k = 0; k < K; ++k) {
+      if (!aim.point(f, k).allFinite()) continue;
+      const bool finite = keypoints.point(f, k).allFinite();
+      const bool s = seen[static_cast<std::size_t>(f) * K + k];
+      double accel = NAN;
+      if (f >= 1 && f + 1 < F)
+        accel = ((aim.point(f - 1, k) - 2.0 * aim.point(f, k) + aim.point(f + 1, k)) * det.fps * det.fps).norm();
+      int confident = 0, low = 0, occluded = 0;
+      for (int c = 0; c < C; ++c) {
+        const double conf = det.confidence(f, c, k);
+        if (!std::isfinite(det.u(f, c, k))) continue;
+        confident += conf > 0.5;
+        low += conf > 0.1 && conf <= 0.5;
+        occluded += o.occluded[(static_cast<std::size_t>(f) * C + c) * K + k] != 0;
+      }
+      const std::string accel_bin = !std::isfinite(accel) ? "-" : accel < 10 ? "a<10" : accel < 30 ? "a10-30"
+                                    : accel < 60 ? "a30-60" : "a>=60";
+      const std::string views_bin = confident == 0 ? "c0" : confident == 1 ? "c1" : confident == 2 ? "c2"
+                                    : confident <= 4 ? "c3-4" : "c5+";
+      std::vector<std::string> groups = {"accel m/s2: " + accel_bin, "confident views: " + views_bin,
+                                         std::string("identity swaps in frame: ") + (swapped ? "yes" : "no")};
+      for (const std::string& g : groups) {
+        if (finite) d.bins[g].errors_mm.push_back(1000.0 * (keypoints.point(f, k) - aim.point(f, k)).norm());
+        else if (s) ++d.bins[g].missing;
+      }
+      const std::string& name = keypoints.marker_names[k];
+      if (finite) {
+        const double e = 1000.0 * (keypoints.point(f, k) - aim.point(f, k)).norm();
+        d.keypoints[name].errors_mm.push_back(e);
+        if (e > 40.0) {
+          char text[256];
+          std::snprintf(text, sizeof text, "seed %llu frame %d %s: %.0f mm, accel %.0f, %d confident %d low %d occluded, %d swapped cams",
+                        static_cast<unsigned long long>(session.config.seed), f, name.c_str(), e, accel, confident, low,
+                        occluded, swapped);
+          d.worst.push_back({e, text});
+        }
+      } else if (s) {
+        ++d.keypoints[name].missing;
+      }
+    }
+  }
+}
+
+void printDiagnosis() {
+  for (auto& [method, d] : g_diagnosis) {
+    std::printf("\n== diagnosis: %s (errors in mm against the aim points; missing = seen but not reported)\n",
+                trajectory::methodName(method));
+    auto line = [](const std::string& name, Diagnosis::Bin& b) {
+      std::vector<double>& e = b.errors_mm;
+      std::sort(e.begin(), e.end());
+      auto q = [&](double p) { return e.empty() ? NAN : e[std::min(e.size() - 1, static_cast<std::size_t>(p * e.size()))]; };
+      double ss = 0.0;
+      for (double x : e) ss += x * x;
+      std::printf("  %-32s n %7zu  missing %6zu  median %6.1f  p95 %6.1f  p99 %7.1f  max %7.0f  rms %6.1f\n", name.c_str(),
+                  e.size(), b.missing, q(0.5), q(0.95), q(0.99), e.empty() ? NAN : e.back(),
+                  e.empty() ? NAN : std::sqrt(ss / e.size()));
+    };
+    for (auto& [name, b] : d.bins) line(name, b);
+    std::vector<std::pair<double, std::string>> by_rms;
+    for (auto& [name, b] : d.keypoints) {
+      double ss = 0.0;
+      for (double x : b.errors_mm) ss += x * x;
+      by_rms.push_back({b.errors_mm.empty() ? 0.0 : std::sqrt(ss / b.errors_mm.size()), name});
+    }
+    std::sort(by_rms.rbegin(), by_rms.rend());
+    std::printf("  worst keypoints by RMS:\n");
+    for (std::size_t i = 0; i < std::min<std::size_t>(12, by_rms.size()); ++i) line(by_rms[i].second, d.keypoints[by_rms[i].second]);
+    std::sort(d.worst.rbegin(), d.worst.rend());
+    std::printf("  worst points (%zu above 40 mm):\n", d.worst.size());
+    for (std::size_t i = 0; i < std::min<std::size_t>(25, d.worst.size()); ++i) std::printf("    %s\n", d.worst[i].second.c_str());
+  }
+}
+
+/// --trace=SEED,KEYPOINT,FIRST,LAST: frame by frame, the robust triangulation, the initial spline and the fitted
+/// spline against the aim point (mm), and per view the confidence and the pixel error of the aim point and the fit.
+void trace(const std::string& spec) {
+  char name[128] = {0};
+  unsigned long long seed = 1;
+  int first = 0, last = 0;
+  if (std::sscanf(spec.c_str(), "%llu,%127[^,],%d,%d", &seed, name, &first, &last) != 4) {
+    std::fprintf(stderr, "bad --trace\n");
+    return;
+  }
+  synth::SessionConfig config = scenarios(true).front().config;
+  config.seed = seed;
+  const synth::SyntheticSession session = synth::generateSession(config, {movi87()});
+  const synth::Observations& o = session.sets.front().observations;
+  const Detections& d = o.subject;
+  const int K = d.numKeypoints(), C = d.numCameras();
+  const int k = static_cast<int>(std::find(d.keypoint_names.begin(), d.keypoint_names.end(), name) - d.keypoint_names.begin());
+  if (k == K) return;
+  trajectory::ReconstructionOptions options = g_options;
+  options.method = trajectory::ReconstructionMethod::kRobust;
+  const auto robust = trajectory::reconstruct(session.rig, d, movi87().keypoints, options);
+  options.method = trajectory::ReconstructionMethod::kSpline;
+  const auto fit = trajectory::reconstruct(session.rig, d, movi87().keypoints, options);
+  options.max_iterations = 0;
+  const auto init = trajectory::reconstruct(session.rig, d, movi87().keypoints, options);
+  for (int f = std::max(0, first); f <= std::min(last, d.frames - 1); ++f) {
+    const Eigen::Vector3d aim = o.aim.point(f, k);
+    const double er = 1000.0 * (robust.markers.point(f, k) - aim).norm();
+    const double ei = 1000.0 * (init.markers.point(f, k) - aim).norm();
+    const double ef = 1000.0 * (fit.markers.point(f, k) - aim).norm();
+    std::printf("frame %3d robust %7.0f init %7.0f fit %7.0f |", f, er, ei, ef);
+    for (int c = 0; c < C; ++c) {
+      const double conf = d.confidence(f, c, k);
+      if (!(conf > 0.0) || !std::isfinite(d.u(f, c, k))) continue;
+      const Camera& camera = session.rig.camera(d.camera_names[c]);
+      const Eigen::Vector2d uv(d.u(f, c, k), d.v(f, c, k));
+      Eigen::Vector2d p;
+      const double ea = camera.project(aim, p) ? (p - uv).norm() : -1.0;
+      const Eigen::Vector3d x = fit.markers.point(f, k);
+      const double efit = x.allFinite() && camera.project(x, p) ? (p - uv).norm() : -1.0;
+      std::printf(" c%d %.2f%s%s %.0f/%.0f", c, conf, o.occluded[(static_cast<std::size_t>(f) * C + c) * K + k] ? "o" : "",
+                  o.identity_swapped[static_cast<std::size_t>(f) * C + c] ? "S" : "", ea, efit);
+    }
+    std::printf("\n");
+  }
+}
+
 Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::ReconstructionMethod method) {
   synth::SessionConfig config = scenario.config;
   config.seed = seed;
@@ -118,10 +264,11 @@ Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::Recons
   // Scored against the points the detector aims at (the true markers moved by each keypoint's bias on the body).
   const MarkerTrajectories& truth = session.sets.front().observations.aim;
 
-  trajectory::ReconstructionOptions options;
+  trajectory::ReconstructionOptions options = g_options;
   options.method = method;
   const trajectory::ReconstructionResult result = trajectory::reconstruct(session.rig, detections, set.keypoints, options);
   const MarkerTrajectories& keypoints = result.markers;
+  if (g_diagnose) collectDiagnosis(session, keypoints, method);
 
   Figures r;
   r.seconds = result.seconds;
@@ -241,7 +388,7 @@ bool printTable() {
     std::map<trajectory::ReconstructionMethod, Summary> summaries;
     for (trajectory::ReconstructionMethod method : g_methods) {
       std::vector<Figures> runs;
-      for (std::uint64_t seed : kSeeds) runs.push_back(runOnce(scenario, seed, method));
+      for (std::uint64_t seed : g_seeds) runs.push_back(runOnce(scenario, seed, method));
       summaries[method] = printRow(scenario.name, trajectory::methodName(method), runs);
     }
     if (scenario.name == "normal 1.0 m/s" && summaries.count(trajectory::ReconstructionMethod::kSpline) &&
@@ -251,6 +398,7 @@ bool printTable() {
       ok = ok && spline.median < robust.median && spline.p95 < robust.p95;
     }
   }
+  if (g_diagnose) printDiagnosis();
   return ok;
 }
 
@@ -260,7 +408,7 @@ void BM_SplineFit(benchmark::State& state) {
   config.duration = 10.0;
   const synth::SyntheticSession session = synth::generateSession(config, {movi87()});
   const Detections& detections = session.sets.front().observations.subject;
-  trajectory::ReconstructionOptions options;
+  trajectory::ReconstructionOptions options = g_options;
   options.method = trajectory::ReconstructionMethod::kSpline;
   for (auto _ : state) {
     const trajectory::ReconstructionResult result = trajectory::reconstruct(session.rig, detections, movi87().keypoints, options);
@@ -323,6 +471,45 @@ void BM_MultiViewReprojectionAutodiff(benchmark::State& state) {
 }
 BENCHMARK(BM_MultiViewReprojectionAutodiff)->ArgName("jacobians")->Arg(0)->Arg(1);
 
+const char* const kHelp =
+    "Usage: mmc_bench_reconstruct [--table-only] [--quick] [--diagnose] [--methods=spline,robust,explicit]\n"
+    "                             [--seeds=1,2,3] [--set=NAME=VALUE ...] [Google Benchmark flags]\n"
+    "  --table-only  the accuracy table only (no timings)\n"
+    "  --quick       the default scenario (normal 1.0 m/s) only\n"
+    "  --diagnose    --quick, then errors by acceleration, confident views and identity swaps, the worst keypoints\n"
+    "                and the worst points, per method\n"
+    "  --set         change a ReconstructionOptions field for every run (and BM_SplineFit): confidence_threshold,\n"
+    "                knot_spacing, acceleration_sigma, limb_sigma, support_window, support_confidence,\n"
+    "                max_reported_error_px, initial_outlier_distance, loose_triangulation_weight,\n"
+    "                loose_position_sd, max_iterations, num_threads, loss_quadratic_px,\n"
+    "                loss_linear_px, loss_tail_slope, linear_solver (sparse_normal_cholesky, dense_schur,\n"
+    "                sparse_schur, iterative_schur, cgnr); inf turns a sigma off\n"
+    "  --trace=SEED,KEYPOINT,FIRST,LAST  frame by frame: robust, initial and fitted spline errors (mm), and per view\n"
+    "                its confidence (o occluded, S identity-swapped) and pixel errors aim/fit (the --set options apply)\n";
+
+bool setOption(const std::string& assignment) {
+  const std::size_t eq = assignment.find('=');
+  if (eq == std::string::npos) return false;
+  const std::string name = assignment.substr(0, eq), text = assignment.substr(eq + 1);
+  trajectory::ReconstructionOptions& o = g_options;
+  if (name == "linear_solver") return ceres::StringToLinearSolverType(text, &o.linear_solver);
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end) return false;
+  const std::map<std::string, double*> doubles = {
+      {"confidence_threshold", &o.confidence_threshold}, {"knot_spacing", &o.knot_spacing},
+      {"acceleration_sigma", &o.acceleration_sigma},     {"limb_sigma", &o.limb_sigma},
+      {"support_window", &o.support_window},             {"support_confidence", &o.support_confidence},
+      {"max_reported_error_px", &o.max_reported_error_px}, {"initial_outlier_distance", &o.initial_outlier_distance},
+      {"loose_triangulation_weight", &o.loose_triangulation_weight}, {"loose_position_sd", &o.loose_position_sd},
+      {"loss_quadratic_px", &o.loss.quadratic_px},       {"loss_linear_px", &o.loss.linear_px},
+      {"loss_tail_slope", &o.loss.tail_slope}};
+  const std::map<std::string, int*> ints = {{"max_iterations", &o.max_iterations}, {"num_threads", &o.num_threads}};
+  if (auto it = doubles.find(name); it != doubles.end()) return *it->second = value, true;
+  if (auto it = ints.find(name); it != ints.end()) return *it->second = static_cast<int>(value), true;
+  return false;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -333,6 +520,24 @@ int main(int argc, char** argv) {
       table_only = true;
     } else if (std::strcmp(argv[i], "--quick") == 0) {
       g_quick = true;
+    } else if (std::strcmp(argv[i], "--diagnose") == 0) {
+      g_diagnose = g_quick = true;
+    } else if (std::strncmp(argv[i], "--trace=", 8) == 0) {
+      trace(argv[i] + 8);
+      return 0;
+    } else if (std::strcmp(argv[i], "--help") == 0) {
+      std::printf("%s", kHelp);
+      return 0;
+    } else if (std::strncmp(argv[i], "--seeds=", 8) == 0) {
+      g_seeds.clear();
+      for (const char* p = argv[i] + 8; *p;) {
+        char* end = nullptr;
+        g_seeds.push_back(std::strtoull(p, &end, 10));
+        if (end == p) return std::fprintf(stderr, "mmc_bench_reconstruct: bad --seeds\n"), 2;
+        p = *end == ',' ? end + 1 : end;
+      }
+    } else if (std::strncmp(argv[i], "--set=", 6) == 0) {
+      if (!setOption(argv[i] + 6)) return std::fprintf(stderr, "mmc_bench_reconstruct: unknown option in %s (see --help)\n", argv[i]), 2;
     } else if (std::strncmp(argv[i], "--methods=", 10) == 0) {
       g_methods.clear();
       std::string list = argv[i] + 10;

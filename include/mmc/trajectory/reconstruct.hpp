@@ -87,6 +87,11 @@ struct ReconstructionOptions {
   int min_support_cameras = 2;
   /// The initial spline (fitted to the robust triangulation) finally leaves out points farther than this from it (m).
   double initial_outlier_distance = 0.15;
+  /// Where the robust triangulation has no point (fewer than two confident views, a poorly determined point), the
+  /// initialisation takes the point of a looser one (every view above confidence_threshold, confidence x camera
+  /// weight, position sd up to loose_position_sd) at this fraction of its confidence; 0 turns it off.
+  double loose_triangulation_weight = 0.25;
+  double loose_position_sd = 0.1;
   /// Roll-off of the per-camera weights exp(-|e| / d) of the 3D confidence (px; the seed: 20).
   double confidence_distance_px = 20.0;
   int max_iterations = 20;
@@ -267,6 +272,19 @@ inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& 
   if (progress) triangulation_progress = [&](int done, int total) { progress("triangulating", done, total); };
   MarkerTrajectories triangulated =
       triangulation::triangulate(rig, detections, options.triangulation, triangulation_progress);
+  if (options.method != ReconstructionMethod::kRobust && options.loose_triangulation_weight > 0.0) {
+    triangulation::TriangulationOptions loose = options.triangulation;
+    loose.robust.confidence_threshold = options.confidence_threshold;
+    loose.robust.final_weights = triangulation::RobustFinalWeights::kConfidenceTimesCameraWeight;
+    loose.max_position_sd = options.loose_position_sd;
+    const MarkerTrajectories fallback = triangulation::triangulate(rig, detections, loose);
+    for (int t = 0; t < F; ++t)
+      for (int j = 0; j < K; ++j)
+        if (!triangulated.point(t, j).allFinite() && fallback.point(t, j).allFinite()) {
+          triangulated.point(t, j) = fallback.point(t, j);
+          triangulated.pointConfidence(t, j) = options.loose_triangulation_weight * fallback.pointConfidence(t, j);
+        }
+  }
 
   std::vector<costs::PixelObservation> views;
   auto finish = [&](MarkerTrajectories markers) {
@@ -281,21 +299,22 @@ inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& 
         result.views[i] = static_cast<int>(views.size());
         Eigen::Vector3d x = markers.point(t, j);
         if (x.allFinite() && options.method != ReconstructionMethod::kRobust) {
-          // The failed-fit check (options.max_reported_error_px) over the confident views.
-          double sum_e = 0.0;
-          int confident = 0;
-          bool behind = false;
+          // The failed-fit check (options.max_reported_error_px): at least half of the confident views (or, without
+          // one, of the views above the threshold) must see the point within the limit. A vote, not a mean: a
+          // view of another person or limb (hundreds of px) must not drop a point that the others agree on.
+          int confident = 0, agreeing = 0, others = 0, others_agreeing = 0;
           for (const auto& view : views) {
-            if (!(view.weight > options.support_confidence)) continue;
             Eigen::Vector2d uv;
-            if (!view.camera->project(x, uv)) {
-              behind = true;
-              break;
-            }
-            sum_e += (uv - view.uv).norm();
-            ++confident;
+            const bool is_confident = view.weight > options.support_confidence;
+            const bool agrees = view.camera->project(x, uv) && (uv - view.uv).norm() <= options.max_reported_error_px;
+            confident += is_confident;
+            agreeing += is_confident && agrees;
+            others += !is_confident;
+            others_agreeing += !is_confident && agrees;
           }
-          if (behind || (confident > 0 && sum_e / confident > options.max_reported_error_px)) {
+          const bool failed = confident > 0 ? 2 * agreeing < confident
+                                            : others > 0 && 2 * others_agreeing < others;
+          if (failed) {
             markers.point(t, j).setConstant(std::numeric_limits<double>::quiet_NaN());
             x = markers.point(t, j);
           }

@@ -49,6 +49,7 @@ std::vector<std::uint64_t> g_seeds = {1, 2, 3};
 /// The options every run starts from (ReconstructionOptions{} unless --set changes them); the method is set per row.
 trajectory::ReconstructionOptions g_options;
 bool g_diagnose = false;
+bool g_no_table = false;
 
 synth::KeypointSetModel keypointSetModel(const std::string& name, const std::string& file) {
   synth::KeypointSetModel m;
@@ -380,6 +381,7 @@ std::vector<trajectory::ReconstructionMethod> g_methods = {trajectory::Reconstru
 bool g_quick = false;
 
 bool printTable() {
+  if (g_no_table) return true;
   std::printf("Trajectory reconstruction against the detector's aim points (seeds 1-3; see the top of bench_reconstruct.cpp)\n");
   std::printf("%-22s %-8s %7s %7s %7s %7s %8s %7s %6s %6s %6s %13s %13s %13s %6s\n", "scenario", "method", "points",
               "seen", "median", "p95", "max", "mean", "jitter", "GC_5", "feet", "step mm", "stride mm", "width mm", "s");
@@ -476,11 +478,13 @@ const char* const kHelp =
     "                             [--seeds=1,2,3] [--set=NAME=VALUE ...] [Google Benchmark flags]\n"
     "  --table-only  the accuracy table only (no timings)\n"
     "  --quick       the default scenario (normal 1.0 m/s) only\n"
+    "  --timings-only  no table: the Google Benchmark timings only\n"
     "  --diagnose    --quick, then errors by acceleration, confident views and identity swaps, the worst keypoints\n"
     "                and the worst points, per method\n"
     "  --set         change a ReconstructionOptions field for every run (and BM_SplineFit): confidence_threshold,\n"
     "                knot_spacing, acceleration_sigma, limb_sigma, support_window, support_confidence,\n"
     "                max_reported_error_px, initial_outlier_distance, loose_triangulation_weight,\n"
+    "                confidence_power, "
     "                loose_position_sd, max_iterations, num_threads, loss_quadratic_px,\n"
     "                loss_linear_px, loss_tail_slope, linear_solver (sparse_normal_cholesky, dense_schur,\n"
     "                sparse_schur, iterative_schur, cgnr); inf turns a sigma off\n"
@@ -501,6 +505,7 @@ bool setOption(const std::string& assignment) {
       {"acceleration_sigma", &o.acceleration_sigma},     {"limb_sigma", &o.limb_sigma},
       {"support_window", &o.support_window},             {"support_confidence", &o.support_confidence},
       {"max_reported_error_px", &o.max_reported_error_px}, {"initial_outlier_distance", &o.initial_outlier_distance},
+      {"confidence_power", &o.confidence_power},
       {"loose_triangulation_weight", &o.loose_triangulation_weight}, {"loose_position_sd", &o.loose_position_sd},
       {"loss_quadratic_px", &o.loss.quadratic_px},       {"loss_linear_px", &o.loss.linear_px},
       {"loss_tail_slope", &o.loss.tail_slope}};
@@ -520,6 +525,8 @@ int main(int argc, char** argv) {
       table_only = true;
     } else if (std::strcmp(argv[i], "--quick") == 0) {
       g_quick = true;
+    } else if (std::strcmp(argv[i], "--timings-only") == 0) {
+      g_no_table = true;
     } else if (std::strcmp(argv[i], "--diagnose") == 0) {
       g_diagnose = g_quick = true;
     } else if (std::strncmp(argv[i], "--trace=", 8) == 0) {

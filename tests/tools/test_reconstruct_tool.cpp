@@ -73,7 +73,7 @@ TEST(ReconstructTool, SplineFitOfASyntheticSessionBeatsTriangulation) {
   const Distances s = distances(io::readTrc(spline), truth), r = distances(io::readTrc(robust), truth);
   EXPECT_GT(s.count, r.count);    // the fit bridges what per-frame triangulation leaves out
   EXPECT_LT(s.median, r.median);  // and is more accurate where both report
-  EXPECT_LT(s.median, 0.010);  // robust triangulation: ~7 mm from the aim points on these short walks
+  EXPECT_LT(s.median, 0.009);  // measured 6.2 mm; robust triangulation 7.1 mm on this 2 s walk
 }
 
 TEST(ReconstructTool, BadInputIsOneErrorAndNoOutput) {

@@ -122,7 +122,7 @@ TEST(Reconstruct, NoiseFreeDetectionsGiveTheTruth) {
        {ReconstructionMethod::kRobust, ReconstructionMethod::kSpline, ReconstructionMethod::kExplicit}) {
     const ReconstructionResult r = reconstruct(scene.rig, scene.detections, scene.keypoints, withMethod(method));
     EXPECT_EQ(r.reported_points, 45 * 3) << methodName(method);
-    // The spline's own approximation error of these paths at 0.1 s knots is ~0.1 mm; the priors pull a little more.
+    // The spline's own approximation error of these paths at 0.05 s knots is < 0.1 mm; the priors pull a little more.
     EXPECT_LT(scene.rmsError(r.markers), method == ReconstructionMethod::kRobust ? 1e-9 : 1e-3) << methodName(method);
     for (int f = 0; f < 45; ++f)
       for (int j = 0; j < 3; ++j) {
@@ -142,10 +142,18 @@ TEST(Reconstruct, TemporalFitsReduceNoiseAgainstTriangulation) {
   const ReconstructionResult explicit_fit =
       reconstruct(scene.rig, scene.detections, scene.keypoints, withMethod(ReconstructionMethod::kExplicit));
   EXPECT_GT(robust, 1e-3);  // 2 px of noise is a few mm at 4 m
-  EXPECT_LT(scene.rmsError(spline.markers), 0.7 * robust);  // measured 0.64
+  // The defaults follow fast feet and hands (0.05 s knots, sigma_a 20 m/s^2), so they smooth this white noise less
+  // than 0.1 s knots would (0.64 of robust with 0.1 s knots, sigma_a 30 and the limb term).
+  EXPECT_LT(scene.rmsError(spline.markers), 0.85 * robust);  // measured 0.78
   EXPECT_LT(scene.rmsError(explicit_fit.markers), robust);
   EXPECT_LT(spline.final.total(), spline.initial.total());
   EXPECT_GT(spline.iterations, 0);
+  // The limb term (off by default) is there when asked for.
+  ReconstructionOptions with_limbs = withMethod(ReconstructionMethod::kSpline);
+  with_limbs.limb_sigma = 0.02;
+  const ReconstructionResult limbs = reconstruct(scene.rig, scene.detections, scene.keypoints, with_limbs);
+  EXPECT_GT(limbs.initial.skeleton, 0.0);  // the term is there
+  EXPECT_EQ(spline.initial.skeleton, 0.0);  // and off by default
 }
 
 TEST(Reconstruct, ConfidentOutliersAndSwappedViewsAreOutvoted) {

@@ -11,7 +11,6 @@
 #include <mmc/core/error.hpp>
 
 #include <Eigen/Core>
-#include <Eigen/Cholesky>
 
 #include <algorithm>
 #include <array>
@@ -67,11 +66,15 @@ struct UniformCubicBSpline {
 /// Control points (numControlPoints() x 3) of the spline that fits the points `x` (n x 3, m) at times `t` (n, s)
 /// with weights `w` (n, >= 0) in least squares, regularised by lambda * sum |c_m - 2 c_{m+1} + c_{m+2}|^2 (which also
 /// bridges spans without samples and fixes control points no sample touches; lambda > 0). Rows of x that are not
-/// finite, and zero weights, are ignored. Returns false when no sample has a positive weight.
+/// finite, and zero weights, are ignored. Returns false when no sample has a positive weight. The normal matrix is
+/// banded (a sample touches four consecutive control points): solved by a banded Cholesky factorisation, O(n).
 inline bool fitBSpline(const UniformCubicBSpline& spline, const std::vector<double>& t, const Eigen::MatrixX3d& x,
                        const std::vector<double>& w, double lambda, Eigen::MatrixX3d& control) {
+  constexpr int kBand = 3;  // A(i, j) = 0 for |i - j| > 3
   const int n = spline.numControlPoints();
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  // band(i, d) = A(i, i - d), d = 0..3 (the lower band, row-major).
+  Eigen::Matrix<double, Eigen::Dynamic, kBand + 1, Eigen::RowMajor> band =
+      Eigen::Matrix<double, Eigen::Dynamic, kBand + 1, Eigen::RowMajor>::Zero(n, kBand + 1);
   Eigen::MatrixX3d b = Eigen::MatrixX3d::Zero(n, 3);
   int used = 0;
   for (std::size_t s = 0; s < t.size(); ++s) {
@@ -79,7 +82,7 @@ inline bool fitBSpline(const UniformCubicBSpline& spline, const std::vector<doub
     std::array<double, 4> beta;
     const int i = spline.basis(t[s], beta);
     for (int a = 0; a < 4; ++a) {
-      for (int c = 0; c < 4; ++c) A(i + a, i + c) += w[s] * beta[a] * beta[c];
+      for (int c = 0; c <= a; ++c) band(i + a, a - c) += w[s] * beta[a] * beta[c];
       b.row(i + a) += w[s] * beta[a] * x.row(static_cast<Eigen::Index>(s));
     }
     ++used;
@@ -88,13 +91,35 @@ inline bool fitBSpline(const UniformCubicBSpline& spline, const std::vector<doub
   const double d[3] = {1.0, -2.0, 1.0};
   for (int m = 0; m + 2 < n; ++m)
     for (int a = 0; a < 3; ++a)
-      for (int c = 0; c < 3; ++c) A(m + a, m + c) += lambda * d[a] * d[c];
+      for (int c = 0; c <= a; ++c) band(m + a, a - c) += lambda * d[a] * d[c];
   // A tiny ridge keeps a lone sample (rank 1, with the second differences' null space of lines) solvable; far below
   // lambda, so that it does not pull control points that only the regulariser fixes (gaps) towards 0.
-  A.diagonal().array() += 1e-13 * std::max(1.0, A.diagonal().maxCoeff());
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
-  if (ldlt.info() != Eigen::Success) return false;
-  control = ldlt.solve(b);
+  band.col(0).array() += 1e-13 * std::max(1.0, band.col(0).maxCoeff());
+  // In-place banded Cholesky A = L L^T: band(i, d) becomes L(i, i - d).
+  for (int j = 0; j < n; ++j) {
+    for (int i = j; i <= std::min(n - 1, j + kBand); ++i) {
+      double sum = band(i, i - j);
+      for (int k = std::max(0, i - kBand); k < j; ++k) sum -= band(i, i - k) * band(j, j - k);
+      if (i == j) {
+        if (!(sum > 0.0)) return false;
+        band(j, 0) = std::sqrt(sum);
+      } else {
+        band(i, i - j) = sum / band(j, 0);
+      }
+    }
+  }
+  // L y = b, then L^T c = y.
+  control.resize(n, 3);
+  for (int i = 0; i < n; ++i) {
+    Eigen::RowVector3d sum = b.row(i);
+    for (int k = std::max(0, i - kBand); k < i; ++k) sum -= band(i, i - k) * control.row(k);
+    control.row(i) = sum / band(i, 0);
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    Eigen::RowVector3d sum = control.row(i);
+    for (int k = i + 1; k <= std::min(n - 1, i + kBand); ++k) sum -= band(k, k - i) * control.row(k);
+    control.row(i) = sum / band(i, 0);
+  }
   return control.allFinite();
 }
 

@@ -4,10 +4,11 @@
 // time to all the 2D detections, with a robust reprojection loss plus smoothness and skeleton-consistency terms,
 // gives inverse kinematics half the pose noise of per-frame robust triangulation. Methods:
 //   kRobust    per-frame robust triangulation with the reprojection gate (triangulation/robust.hpp);
-//   kSpline    a uniform cubic B-spline per keypoint (trajectory/bspline.hpp; knot spacing ~0.1 s), its control
+//   kSpline    a uniform cubic B-spline per keypoint (trajectory/bspline.hpp; knot spacing 0.05 s), its control
 //              points solved by Ceres on the robust reprojection term (costs/trajectory_reprojection.hpp), squared
-//              acceleration at the knots (costs/smoothness.hpp) and limb lengths against per-limb length parameters
-//              at the knots (costs/skeleton.hpp); initialised from robust triangulation;
+//              acceleration at the knots (costs/smoothness.hpp) and, when limb_sigma is finite (off by default),
+//              limb lengths against per-limb length parameters at the knots (costs/skeleton.hpp); initialised from
+//              robust triangulation, filled in by a looser triangulation where it has no point;
 //   kExplicit  a free 3D point per frame with the same terms at the frames (the seed's explicit baseline);
 //   kImplicit  the published implicit MLP (trajectory/implicit_mlp.hpp) trained with Adam on the seed's terms
 //              (trajectory/reconstruction_loss.hpp), its output bias started at the robust triangulation's mean.
@@ -15,10 +16,17 @@
 //   sum_{t,j,v} w_tjv rho(|pi_v(x_j(t)) - uv_tjv|)                   w = confidence, views with w > threshold
 // + 0.5 sum_{j,m} |x_j''(t_m)|^2 / sigma_a^2                          at the knots (spline) or frames (explicit)
 // + 0.5 sum_{l,m} (|x_a(t_m) - x_b(t_m)| - L_l)^2 / sigma_L^2        L_l a free length per limb
-// Support: a point (frame t, keypoint j) is reported only when, within +-support_window of t (0.25 s), there is a
-// frame at which at least two cameras saw j (confidence above 0.5), and when it reprojects into its confident views
-// of frame t within max_reported_error_px on average (a failed fit otherwise); other points are NaN with
-// confidence 0, and counted.
+// rho is quadratic to 5 px, linear to 20 px and flat beyond: views of another person or limb do not pull.
+// Initialisation (spline and explicit): per frame the robust triangulation, and where it has none a triangulation
+// from every view above the threshold at a quarter of the weight; per keypoint the points that agree with their
+// neighbours in time (a vote), fitted by a spline with Huber weights, then without the points 15 cm off.
+// Defaults and why (the synthetic world of a biased, temporally correlated detector, mmc_bench_reconstruct): see
+// ReconstructionOptions; there the spline fit has median 5.1 mm, p95 14.1 mm against the detector's aim points
+// (robust triangulation: 5.9 and 13.8 mm, reporting 81 % of the seen points against the spline's 99.5 %).
+// Support: a point (frame t, keypoint j) is reported only when, within +-support_window of t (0.5 s), there is a
+// frame at which at least two cameras saw j (confidence above 0.5), and when at least half of its confident views
+// of frame t (without one: of its views) see it within max_reported_error_px (a failed fit otherwise); other points
+// are NaN with confidence 0, and counted.
 // Confidence of a reported point (the seed's, optimize_reconstruction.py): per-camera weights
 // w_v = exp(-|e_v| / 20 px) c_v (c_v the detection's confidence), then sum w_v^2 / sum w_v; 0 where no camera saw it
 // in that frame (the trajectory is interpolated there, and says so).
@@ -68,33 +76,51 @@ struct ReconstructionOptions {
   /// Detections with a confidence above this enter the reprojection term, weighted by it. The seed uses 0.5; the
   /// default keeps the low-confidence (occluded) detections at their low weight, because they still place a point
   /// that only one confident view sees: in the synthetic world (occluded views 0.35 +- 0.12 with 3x the pixel noise)
-  /// they take the spline fit's p95 from ~70 to ~20 mm and break 2-against-2 ties of swapped views.
+  /// a threshold of 0.5 takes the spline fit's p95 from 16 to 69 mm and 0.2 or 0.3 are worse than 0.1.
   double confidence_threshold = 0.1;
-  costs::RobustLoss loss = costs::RobustLoss::paper();
-  /// Largest knot spacing of the spline (s); the trial is divided evenly.
-  double knot_spacing = 0.1;
-  /// Standard deviation of the acceleration prior (m/s^2); +infinity turns the term off.
-  double acceleration_sigma = 30.0;
-  /// Standard deviation of a limb's length about its fitted constant (m); +infinity turns the term off.
-  double limb_sigma = 0.02;
+  /// A view enters the reprojection term with the weight confidence^confidence_power (measured: 2 changes the
+  /// spline's median and p95 by < 0.1 mm, 3 is worse).
+  double confidence_power = 1.0;
+  /// Quadratic to 5 px, linear to 20 px, flat beyond (the paper's knees are 5 and 10 px with slope 0.1 beyond): a
+  /// view of another person or limb (identity swaps last ~8 frames, hundreds of px) still pulls with the paper's
+  /// tail, enough to drag a point that one confident view sees along that view's ray by metres; a flat tail after
+  /// 20 px (> 5 sd of the detector's noise, occluded views included) ignores it once the fit is near the truth, which
+  /// the initialisation sees to. Measured (spline, bench --quick): p95 16.0 -> 14.4 mm, max 899 -> 511 mm.
+  costs::RobustLoss loss = costs::RobustLoss{5.0, 20.0, 0.0};
+  /// Largest knot spacing of the spline (s); the trial is divided evenly. 0.05 s: swing feet and hands accelerate at
+  /// > 50 m/s^2 for ~0.1 s, which 0.1 s knots cannot follow (their median error at those frames was 29 mm, the
+  /// explicit fit's 7 mm; overall p95 39 -> 16 mm at 0.05 s). 1/30 s gains another ~0.2 mm at twice the time.
+  double knot_spacing = 0.05;
+  /// Standard deviation of the acceleration prior (m/s^2); +infinity turns the term off. With 0.05 s knots, 20 gives
+  /// the least p95 (30: +0.3 mm) at a jitter of 0.86 of the truth's.
+  double acceleration_sigma = 20.0;
+  /// Standard deviation of a limb's length about its fitted constant (m); +infinity (the default) turns the term off.
+  /// The keypoint set's limbs join 13 pairs of biased keypoints across joints (whose distance is not constant): with
+  /// 0.02 the spline's median, p95 and max are unchanged (measured), and the fit takes 40 % longer.
+  double limb_sigma = std::numeric_limits<double>::infinity();
   /// A point is reported when, within +- this (s), there is a frame at which >= min_support_cameras cameras saw it
-  /// with a confidence above support_confidence.
-  double support_window = 0.25;
+  /// with a confidence above support_confidence (0.5 s: issue 9 asks for every point seen within 0.5 s).
+  double support_window = 0.5;
   double support_confidence = 0.5;
-  /// A reported point whose mean reprojection error over its views with a confidence above support_confidence
-  /// exceeds this (px), or that is behind one of their cameras, is dropped as a failed fit (counted unsupported).
+  /// A reported point fails (is dropped, counted unsupported) when fewer than half of its views with a confidence
+  /// above support_confidence (without one: of its views above the threshold) see it within this (px) in front of
+  /// the camera. A vote, not a mean: a mean over the views drops every point one swapped view sees (measured: the
+  /// share of seen points reported 90 -> 99.5 %).
   double max_reported_error_px = 30.0;
   int min_support_cameras = 2;
   /// The initial spline (fitted to the robust triangulation) finally leaves out points farther than this from it (m).
   double initial_outlier_distance = 0.15;
   /// Where the robust triangulation has no point (fewer than two confident views, a poorly determined point), the
   /// initialisation takes the point of a looser one (every view above confidence_threshold, confidence x camera
-  /// weight, position sd up to loose_position_sd) at this fraction of its confidence; 0 turns it off.
+  /// weight, position sd up to loose_position_sd) at this fraction of its confidence; 0 turns it off. Without it
+  /// the initial spline extrapolates over such runs (trial ends, occluded hands), metres off, and the fit stays
+  /// there (measured: spline max 15.7 m -> 0.9 m, mean 12.7 -> 6.8 mm).
   double loose_triangulation_weight = 0.25;
   double loose_position_sd = 0.1;
   /// Roll-off of the per-camera weights exp(-|e| / d) of the 3D confidence (px; the seed: 20).
   double confidence_distance_px = 20.0;
-  int max_iterations = 20;
+  /// Measured: 5 iterations leave the median and p95 within 0.1 mm of 20 at 40 % of the time.
+  int max_iterations = 10;
   /// Threads for Ceres' residual evaluation and the triangulation-free parts (>= 1).
   int num_threads = 1;
   ceres::LinearSolverType linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -438,6 +464,8 @@ inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& 
                                  }),
                   views.end());
       if (views.empty()) continue;
+      if (options.confidence_power != 1.0)
+        for (costs::PixelObservation& v : views) v.weight = std::pow(v.weight, options.confidence_power);
       reprojection_blocks.push_back(
           problem.AddResidualBlock(new costs::MultiViewReprojection(views, beta, options.loss), nullptr, blocks));
     }

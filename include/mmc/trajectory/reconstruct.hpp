@@ -4,11 +4,12 @@
 // time to all the 2D detections, with a robust reprojection loss plus smoothness and skeleton-consistency terms,
 // gives inverse kinematics half the pose noise of per-frame robust triangulation. Methods:
 //   kRobust    per-frame robust triangulation with the reprojection gate (triangulation/robust.hpp);
-//   kSpline    a uniform cubic B-spline per keypoint (trajectory/bspline.hpp; knot spacing 0.05 s), its control
+//   kSpline    a uniform cubic B-spline per keypoint (trajectory/bspline.hpp; knot spacing 0.04 s), its control
 //              points solved by Ceres on the robust reprojection term (costs/trajectory_reprojection.hpp), squared
 //              acceleration at the knots (costs/smoothness.hpp) and, when limb_sigma is finite (off by default),
 //              limb lengths against per-limb length parameters at the knots (costs/skeleton.hpp); initialised from
-//              robust triangulation, filled in by a looser triangulation where it has no point;
+//              robust triangulation, filled in by a looser triangulation where it has no point; one Ceres problem
+//              per group of keypoints the limb term joins (per keypoint without it);
 //   kExplicit  a free 3D point per frame with the same terms at the frames (the seed's explicit baseline);
 //   kImplicit  the published implicit MLP (trajectory/implicit_mlp.hpp) trained with Adam on the seed's terms
 //              (trajectory/reconstruction_loss.hpp), its output bias started at the robust triangulation's mean.
@@ -19,9 +20,10 @@
 // rho is quadratic to 5 px, linear to 20 px and flat beyond: views of another person or limb do not pull.
 // Initialisation (spline and explicit): per frame the robust triangulation, and where it has none a triangulation
 // from every view above the threshold at a quarter of the weight; per keypoint the points that agree with their
-// neighbours in time (a vote), fitted by a spline with Huber weights, then without the points 15 cm off.
+// neighbours in time (a vote, and a bound on acceleration), fitted by a spline with Huber weights, then without the
+// points 15 cm off.
 // Defaults and why (the synthetic world of a biased, temporally correlated detector, mmc_bench_reconstruct): see
-// ReconstructionOptions; there the spline fit has median 5.1 mm, p95 14.1 mm against the detector's aim points
+// ReconstructionOptions; there the spline fit has median 4.9 mm, p95 13.5 mm against the detector's aim points
 // (robust triangulation: 5.9 and 13.8 mm, reporting 81 % of the seen points against the spline's 99.5 %).
 // Support: a point (frame t, keypoint j) is reported only when, within +-support_window of t (0.5 s), there is a
 // frame at which at least two cameras saw j (confidence above 0.5), and when at least half of its confident views
@@ -87,13 +89,13 @@ struct ReconstructionOptions {
   /// 20 px (> 5 sd of the detector's noise, occluded views included) ignores it once the fit is near the truth, which
   /// the initialisation sees to. Measured (spline, bench --quick): p95 16.0 -> 14.4 mm, max 899 -> 511 mm.
   costs::RobustLoss loss = costs::RobustLoss{5.0, 20.0, 0.0};
-  /// Largest knot spacing of the spline (s); the trial is divided evenly. 0.05 s: swing feet and hands accelerate at
+  /// Largest knot spacing of the spline (s); the trial is divided evenly. 0.04 s: swing feet and hands accelerate at
   /// > 50 m/s^2 for ~0.1 s, which 0.1 s knots cannot follow (their median error at those frames was 29 mm, the
-  /// explicit fit's 7 mm; overall p95 39 -> 16 mm at 0.05 s). 1/30 s gains another ~0.2 mm at twice the time.
-  double knot_spacing = 0.05;
-  /// Standard deviation of the acceleration prior (m/s^2); +infinity turns the term off. With 0.05 s knots, 20 gives
-  /// the least p95 (30: +0.3 mm) at a jitter of 0.86 of the truth's.
-  double acceleration_sigma = 20.0;
+  /// explicit fit's 7 mm; overall p95 39 -> 16 mm at 0.05 s, 13.5 mm at 0.04 s; 1/30 s: 13.4 mm).
+  double knot_spacing = 0.04;
+  /// Standard deviation of the acceleration prior (m/s^2); +infinity turns the term off. With 0.04 s knots, 15 gives
+  /// the least p95 (10: +0.2 mm, jitter 0.76; 20: +0.1 mm) at a jitter of 0.85 of the truth's.
+  double acceleration_sigma = 15.0;
   /// Standard deviation of a limb's length about its fitted constant (m); +infinity (the default) turns the term off.
   /// The keypoint set's limbs join 13 pairs of biased keypoints across joints (whose distance is not constant): with
   /// 0.02 the spline's median, p95 and max are unchanged (measured), and the fit takes 40 % longer.
@@ -119,7 +121,8 @@ struct ReconstructionOptions {
   double loose_position_sd = 0.1;
   /// Roll-off of the per-camera weights exp(-|e| / d) of the 3D confidence (px; the seed: 20).
   double confidence_distance_px = 20.0;
-  /// Measured: 5 iterations leave the median and p95 within 0.1 mm of 20 at 40 % of the time.
+  /// Per problem (one per keypoint without the limb term). Measured: 5, 10 and 20 give the same median and p95
+  /// within 0.1 mm.
   int max_iterations = 10;
   /// Threads for Ceres' residual evaluation and the triangulation-free parts (>= 1).
   int num_threads = 1;
@@ -146,10 +149,12 @@ struct ReconstructionResult {
   std::vector<int> views;
   int reported_points = 0;    ///< finite points in `markers`
   int unsupported_points = 0; ///< points left out by the support rule (or that the robust method could not solve)
+  /// Sums over the solver's problems (one per group of keypoints joined by limbs: one per keypoint without the
+  /// limb term).
   LossTerms initial, final;
-  int iterations = 0;
-  bool converged = false;
-  std::string solver_report;  ///< Ceres' full report (empty for kRobust)
+  int iterations = 0;         ///< the most iterations of any problem
+  bool converged = false;     ///< every problem converged
+  std::string solver_report;  ///< Ceres' full report of the problem with the most iterations (empty for kRobust)
   double seconds = 0.0;       ///< wall time of the whole reconstruction
 };
 
@@ -205,27 +210,50 @@ class ProgressCallback : public ceres::IterationCallback {
   int max_iterations_;
 };
 
-/// Triangulated points of keypoint j that agree with most of their neighbours in time: point f is kept when at least
-/// half of the finite points g within +-window frames (when there are at least four) lie within d0 + v_max |t_f -
-/// t_g| of it (d0 = 5 cm, v_max =
-/// 5 m/s, about the fastest a foot moves in swing). A wrong identity or a left/right swap in a few views lasts several
-/// frames and moves the point by far more; a least-squares fit would follow it.
+/// Triangulated points of keypoint j that agree with their neighbours in time. Two tests, both must pass:
+/// - a vote: at least half of the finite points g within +-window frames (when there are at least four) lie within
+///   d0 + v_max |t_f - t_g| of point f (d0 = 5 cm, v_max = 5 m/s, about the fastest a foot moves in swing). A wrong
+///   identity or a left/right swap in a few views lasts several frames and moves the point by far more; a
+///   least-squares fit would follow it;
+/// - a local bound on acceleration: over the pairs of finite points g1 < f < g2 within 3 frames, the median of the
+///   distance of point f to the line through them, less d0 + a_max (t_f - t_g1)(t_g2 - t_f) / 2 (a_max = 100 m/s^2,
+///   above a swing foot's peak), is <= 0. A lone wrong point (two views, one of them a confident mistake) is tens
+///   of cm off its neighbours and passes the vote when the keypoint is slow; this catches it.
 inline std::vector<char> consistentInTime(const MarkerTrajectories& triangulated, int j, int window) {
-  constexpr double kD0 = 0.05, kMaxSpeed = 5.0;
+  constexpr double kD0 = 0.05, kMaxSpeed = 5.0, kMaxAcceleration = 100.0;
+  constexpr int kLocal = 3;
   const int F = triangulated.frames;
+  const double dt = 1.0 / triangulated.fps;
+  auto usable = [&](int f) {
+    return triangulated.point(f, j).allFinite() && triangulated.pointConfidence(f, j) > 0.0;
+  };
   std::vector<char> keep(F, 0);
+  std::vector<double> excess;
   for (int f = 0; f < F; ++f) {
+    if (!usable(f)) continue;
     const Eigen::Vector3d x = triangulated.point(f, j);
-    if (!x.allFinite() || !(triangulated.pointConfidence(f, j) > 0.0)) continue;
     int neighbours = 0, agreeing = 0;
     for (int g = std::max(0, f - window); g < std::min(F, f + window + 1); ++g) {
-      if (g == f) continue;
-      const Eigen::Vector3d y = triangulated.point(g, j);
-      if (!y.allFinite() || !(triangulated.pointConfidence(g, j) > 0.0)) continue;
+      if (g == f || !usable(g)) continue;
       ++neighbours;
-      agreeing += (x - y).norm() <= kD0 + kMaxSpeed * std::abs(f - g) / triangulated.fps;
+      agreeing += (x - triangulated.point(g, j)).norm() <= kD0 + kMaxSpeed * std::abs(f - g) * dt;
     }
-    keep[f] = neighbours < 4 || 2 * agreeing >= neighbours;  // too few neighbours to outvote it: kept
+    if (neighbours >= 4 && 2 * agreeing < neighbours) continue;  // too few neighbours to outvote it: kept
+    excess.clear();
+    for (int g1 = std::max(0, f - kLocal); g1 < f; ++g1) {
+      if (!usable(g1)) continue;
+      for (int g2 = f + 1; g2 <= std::min(F - 1, f + kLocal); ++g2) {
+        if (!usable(g2)) continue;
+        const double s = static_cast<double>(f - g1) / (g2 - g1);
+        const Eigen::Vector3d line = (1.0 - s) * triangulated.point(g1, j) + s * triangulated.point(g2, j);
+        excess.push_back((x - line).norm() - kD0 - 0.5 * kMaxAcceleration * (f - g1) * (g2 - f) * dt * dt);
+      }
+    }
+    if (!excess.empty()) {
+      std::nth_element(excess.begin(), excess.begin() + excess.size() / 2, excess.end());
+      if (excess[excess.size() / 2] > 0.0) continue;
+    }
+    keep[f] = 1;
   }
   return keep;
 }
@@ -438,84 +466,114 @@ inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& 
     limb_used[l] = 1;
   }
 
-  ceres::Problem::Options problem_options;
-  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-  std::vector<ceres::ResidualBlockId> reprojection_blocks, smoothness_blocks, skeleton_blocks;
-  std::vector<double*> blocks;
-  for (int t = 0; t < F; ++t) {
-    std::array<double, 4> beta4;
-    const int first = spline_method ? spline.basis(t / detections.fps, beta4) : t;
-    std::vector<double> beta = spline_method ? std::vector<double>(beta4.begin(), beta4.end()) : std::vector<double>{1.0};
+  // Keypoints are coupled only by the limb term: one Ceres problem per connected group of keypoints (each keypoint
+  // alone without the limb term), so that each converges on its own and a linear solve never spans the others.
+  std::vector<int> group_of(K);
+  for (int j = 0; j < K; ++j) group_of[j] = j;
+  const auto root = [&](int j) {
+    while (group_of[j] != j) j = group_of[j] = group_of[group_of[j]];
+    return j;
+  };
+  if (std::isfinite(options.limb_sigma))
+    for (std::size_t l = 0; l < keypoints.limbs.size(); ++l)
+      if (limb_used[l]) group_of[root(keypoints.limbs[l].first)] = root(keypoints.limbs[l].second);
+  std::vector<std::vector<int>> groups;
+  {
+    std::vector<int> index(K, -1);
     for (int j = 0; j < K; ++j) {
       if (!initialised[j]) continue;
-      detail::pointViews(detections, cameras, t, j, options.confidence_threshold, views);
-      blocks.clear();
-      Eigen::Vector3d x0 = Eigen::Vector3d::Zero();
-      for (std::size_t k = 0; k < beta.size(); ++k) {
-        blocks.push_back(block(j, first + static_cast<int>(k)));
-        x0 += beta[k] * Eigen::Map<const Eigen::Vector3d>(blocks.back());
+      const int r = root(j);
+      if (index[r] < 0) {
+        index[r] = static_cast<int>(groups.size());
+        groups.emplace_back();
       }
-      // Only views whose camera has the initial point in front (see costs/trajectory_reprojection.hpp).
-      views.erase(std::remove_if(views.begin(), views.end(),
-                                 [&](const costs::PixelObservation& v) {
-                                   Eigen::Vector2d uv;
-                                   return !v.camera->project(x0, uv);
-                                 }),
-                  views.end());
-      if (views.empty()) continue;
-      if (options.confidence_power != 1.0)
-        for (costs::PixelObservation& v : views) v.weight = std::pow(v.weight, options.confidence_power);
-      reprojection_blocks.push_back(
-          problem.AddResidualBlock(new costs::MultiViewReprojection(views, beta, options.loss), nullptr, blocks));
+      groups[index[r]].push_back(j);
     }
   }
   const double spacing = spline_method ? spline.spacing : 1.0 / detections.fps;
-  if (std::isfinite(options.acceleration_sigma)) {
-    for (int j = 0; j < K; ++j) {
-      if (!initialised[j]) continue;
-      for (int b = 0; b + 2 < B; ++b)
-        smoothness_blocks.push_back(problem.AddResidualBlock(
-            costs::AccelerationSmoothness::Create(spacing, options.acceleration_sigma), nullptr, block(j, b),
-            block(j, b + 1), block(j, b + 2)));
+  std::vector<double> beta;
+  result.converged = !groups.empty();
+  int most_iterations = -1;
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const std::vector<int>& members = groups[g];
+    std::vector<char> member(K, 0);
+    for (int j : members) member[j] = 1;
+    ceres::Problem::Options problem_options;
+    problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    std::vector<ceres::ResidualBlockId> reprojection_blocks, smoothness_blocks, skeleton_blocks;
+    std::vector<double*> blocks;
+    for (int t = 0; t < F; ++t) {
+      std::array<double, 4> beta4;
+      const int first = spline_method ? spline.basis(t / detections.fps, beta4) : t;
+      if (spline_method) beta.assign(beta4.begin(), beta4.end());
+      else beta.assign(1, 1.0);
+      for (int j : members) {
+        detail::pointViews(detections, cameras, t, j, options.confidence_threshold, views);
+        blocks.clear();
+        Eigen::Vector3d x0 = Eigen::Vector3d::Zero();
+        for (std::size_t k = 0; k < beta.size(); ++k) {
+          blocks.push_back(block(j, first + static_cast<int>(k)));
+          x0 += beta[k] * Eigen::Map<const Eigen::Vector3d>(blocks.back());
+        }
+        // Only views whose camera has the initial point in front (see costs/trajectory_reprojection.hpp).
+        views.erase(std::remove_if(views.begin(), views.end(),
+                                   [&](const costs::PixelObservation& v) {
+                                     Eigen::Vector2d uv;
+                                     return !v.camera->project(x0, uv);
+                                   }),
+                    views.end());
+        if (views.empty()) continue;
+        if (options.confidence_power != 1.0)
+          for (costs::PixelObservation& v : views) v.weight = std::pow(v.weight, options.confidence_power);
+        reprojection_blocks.push_back(
+            problem.AddResidualBlock(new costs::MultiViewReprojection(views, beta, options.loss), nullptr, blocks));
+      }
     }
-  }
-  if (std::isfinite(options.limb_sigma)) {
-    const int knots = spline_method ? spline.numKnots() : F;
-    for (std::size_t l = 0; l < keypoints.limbs.size(); ++l) {
-      if (!limb_used[l]) continue;
-      const auto [a, b] = keypoints.limbs[l];
-      for (int m = 0; m < knots; ++m) {
-        if (spline_method) {
-          skeleton_blocks.push_back(problem.AddResidualBlock(
-              costs::SplineLimbLengthError::Create(options.limb_sigma), nullptr,
-              {block(a, m), block(a, m + 1), block(a, m + 2), block(b, m), block(b, m + 1), block(b, m + 2),
-               &limb_lengths[l]}));
-        } else {
-          skeleton_blocks.push_back(problem.AddResidualBlock(costs::LimbLengthError::Create(options.limb_sigma),
-                                                             nullptr, block(a, m), block(b, m), &limb_lengths[l]));
+    if (std::isfinite(options.acceleration_sigma)) {
+      for (int j : members) {
+        for (int b = 0; b + 2 < B; ++b)
+          smoothness_blocks.push_back(problem.AddResidualBlock(
+              costs::AccelerationSmoothness::Create(spacing, options.acceleration_sigma), nullptr, block(j, b),
+              block(j, b + 1), block(j, b + 2)));
+      }
+    }
+    if (std::isfinite(options.limb_sigma)) {
+      const int knots = spline_method ? spline.numKnots() : F;
+      for (std::size_t l = 0; l < keypoints.limbs.size(); ++l) {
+        const auto [a, b] = keypoints.limbs[l];
+        if (!limb_used[l] || !member[a]) continue;
+        for (int m = 0; m < knots; ++m) {
+          if (spline_method) {
+            skeleton_blocks.push_back(problem.AddResidualBlock(
+                costs::SplineLimbLengthError::Create(options.limb_sigma), nullptr,
+                {block(a, m), block(a, m + 1), block(a, m + 2), block(b, m), block(b, m + 1), block(b, m + 2),
+                 &limb_lengths[l]}));
+          } else {
+            skeleton_blocks.push_back(problem.AddResidualBlock(costs::LimbLengthError::Create(options.limb_sigma),
+                                                               nullptr, block(a, m), block(b, m), &limb_lengths[l]));
+          }
         }
       }
     }
-  }
-  auto evaluateTerms = [&]() {
-    LossTerms terms;
-    auto sum = [&](const std::vector<ceres::ResidualBlockId>& ids) {
-      if (ids.empty()) return 0.0;
-      ceres::Problem::EvaluateOptions evaluate;
-      evaluate.residual_blocks = ids;
-      evaluate.num_threads = options.num_threads;
-      double cost = 0.0;
-      problem.Evaluate(evaluate, &cost, nullptr, nullptr, nullptr);
-      return cost;
+    if (problem.NumResidualBlocks() == 0) continue;
+    auto evaluateTerms = [&]() {
+      LossTerms terms;
+      auto sum = [&](const std::vector<ceres::ResidualBlockId>& ids) {
+        if (ids.empty()) return 0.0;
+        ceres::Problem::EvaluateOptions evaluate;
+        evaluate.residual_blocks = ids;
+        evaluate.num_threads = options.num_threads;
+        double cost = 0.0;
+        problem.Evaluate(evaluate, &cost, nullptr, nullptr, nullptr);
+        return cost;
+      };
+      terms.reprojection = sum(reprojection_blocks);
+      terms.smoothness = sum(smoothness_blocks);
+      terms.skeleton = sum(skeleton_blocks);
+      return terms;
     };
-    terms.reprojection = sum(reprojection_blocks);
-    terms.smoothness = sum(smoothness_blocks);
-    terms.skeleton = sum(skeleton_blocks);
-    return terms;
-  };
-  if (problem.NumResidualBlocks() > 0) {
-    result.initial = evaluateTerms();
+    const LossTerms initial = evaluateTerms();
     ceres::Solver::Options solver;
     solver.linear_solver_type = options.linear_solver;
     solver.max_num_iterations = options.max_iterations;
@@ -528,10 +586,20 @@ inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& 
     ceres::Solver::Summary summary;
     ceres::Solve(solver, &problem, &summary);
     check(summary.IsSolutionUsable(), "reconstruct", "the solver failed: ", summary.message);
-    result.final = evaluateTerms();
-    result.iterations = static_cast<int>(summary.iterations.size()) - 1;
-    result.converged = summary.termination_type == ceres::CONVERGENCE;
-    result.solver_report = summary.FullReport();
+    const LossTerms final_terms = evaluateTerms();
+    result.initial.reprojection += initial.reprojection;
+    result.initial.smoothness += initial.smoothness;
+    result.initial.skeleton += initial.skeleton;
+    result.final.reprojection += final_terms.reprojection;
+    result.final.smoothness += final_terms.smoothness;
+    result.final.skeleton += final_terms.skeleton;
+    const int iterations = static_cast<int>(summary.iterations.size()) - 1;
+    result.converged = result.converged && summary.termination_type == ceres::CONVERGENCE;
+    if (iterations > most_iterations) {
+      most_iterations = iterations;
+      result.iterations = iterations;
+      result.solver_report = summary.FullReport();
+    }
   }
 
   MarkerTrajectories markers(F, detections.keypoint_names, detections.fps);

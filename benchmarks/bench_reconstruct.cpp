@@ -255,7 +255,8 @@ void trace(const std::string& spec) {
   }
 }
 
-Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::ReconstructionMethod method) {
+Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::ReconstructionMethod method,
+                int aim_ceiling = 0) {
   synth::SessionConfig config = scenario.config;
   config.seed = seed;
   const synth::KeypointSetModel& set = scenario.halpe ? halpe26() : movi87();
@@ -267,9 +268,17 @@ Figures runOnce(const Scenario& scenario, std::uint64_t seed, trajectory::Recons
 
   trajectory::ReconstructionOptions options = g_options;
   options.method = method;
-  const trajectory::ReconstructionResult result = trajectory::reconstruct(session.rig, detections, set.keypoints, options);
+  trajectory::ReconstructionResult result = trajectory::reconstruct(session.rig, detections, set.keypoints, options);
+  if (aim_ceiling) {  // the aim points themselves: 1 where the goal asks for a point (seen within 0.5 s), 2 all
+    const std::vector<char> seen = trajectory::detail::supportMask(detections, 0.5, static_cast<int>(0.5 * detections.fps), 2);
+    result.markers = truth;
+    for (int f = 0; f < truth.frames; ++f)
+      for (int k = 0; k < truth.numMarkers(); ++k)
+        if (aim_ceiling == 1 && !seen[static_cast<std::size_t>(f) * truth.numMarkers() + k])
+          result.markers.point(f, k).setConstant(NAN);
+  }
   const MarkerTrajectories& keypoints = result.markers;
-  if (g_diagnose) collectDiagnosis(session, keypoints, method);
+  if (g_diagnose && !aim_ceiling) collectDiagnosis(session, keypoints, method);
 
   Figures r;
   r.seconds = result.seconds;
@@ -400,7 +409,15 @@ bool printTable() {
       ok = ok && spline.median < robust.median && spline.p95 < robust.p95;
     }
   }
-  if (g_diagnose) printDiagnosis();
+  if (g_diagnose) {
+    for (int ceiling : {1, 2}) {
+      std::vector<Figures> runs;
+      for (std::uint64_t seed : g_seeds)
+        runs.push_back(runOnce(scenarios(true).front(), seed, trajectory::ReconstructionMethod::kRobust, ceiling));
+      printRow("normal 1.0 m/s", ceiling == 1 ? "aim:seen" : "aim:all", runs);
+    }
+    printDiagnosis();
+  }
   return ok;
 }
 
@@ -479,7 +496,8 @@ const char* const kHelp =
     "  --table-only  the accuracy table only (no timings)\n"
     "  --quick       the default scenario (normal 1.0 m/s) only\n"
     "  --timings-only  no table: the Google Benchmark timings only\n"
-    "  --diagnose    --quick, then errors by acceleration, confident views and identity swaps, the worst keypoints\n"
+    "  --diagnose    --quick, then the aim points themselves (where seen, and everywhere: the ceiling of each column),\n"
+    "                errors by acceleration, confident views and identity swaps, the worst keypoints\n"
     "                and the worst points, per method\n"
     "  --set         change a ReconstructionOptions field for every run (and BM_SplineFit): confidence_threshold,\n"
     "                knot_spacing, acceleration_sigma, limb_sigma, support_window, support_confidence,\n"

@@ -17,7 +17,7 @@
 //   sum_{t,j,v} w_tjv rho(|pi_v(x_j(t)) - uv_tjv|)                   w = confidence, views with w > threshold
 // + 0.5 sum_{j,m} |x_j''(t_m)|^2 / sigma_a^2                          at the knots (spline) or frames (explicit)
 // + 0.5 sum_{l,m} (|x_a(t_m) - x_b(t_m)| - L_l)^2 / sigma_L^2        L_l a free length per limb
-// rho is quadratic to 5 px, linear to 20 px and flat beyond: views of another person or limb do not pull.
+// rho is quadratic to 5 px, linear to 40 px and flat beyond: views of another person or limb do not pull.
 // Initialisation (spline and explicit): per frame the robust triangulation, and where it has none a triangulation
 // from every view above the threshold at a quarter of the weight; per keypoint the points that agree with their
 // neighbours in time (a vote, and a bound on acceleration), fitted by a spline with Huber weights, then without the
@@ -83,12 +83,15 @@ struct ReconstructionOptions {
   /// A view enters the reprojection term with the weight confidence^confidence_power (measured: 2 changes the
   /// spline's median and p95 by < 0.1 mm, 3 is worse).
   double confidence_power = 1.0;
-  /// Quadratic to 5 px, linear to 20 px, flat beyond (the paper's knees are 5 and 10 px with slope 0.1 beyond): a
+  /// Quadratic to 5 px, linear to 40 px, flat beyond (the paper's knees are 5 and 10 px with slope 0.1 beyond): a
   /// view of another person or limb (identity swaps last ~8 frames, hundreds of px) still pulls with the paper's
-  /// tail, enough to drag a point that one confident view sees along that view's ray by metres; a flat tail after
-  /// 20 px (> 5 sd of the detector's noise, occluded views included) ignores it once the fit is near the truth, which
-  /// the initialisation sees to. Measured (spline, bench --quick): p95 16.0 -> 14.4 mm, max 899 -> 511 mm.
-  costs::RobustLoss loss = costs::RobustLoss{5.0, 20.0, 0.0};
+  /// tail, enough to drag a point that one confident view sees along that view's ray by metres; a flat tail ignores
+  /// it once the fit is near the truth, which the initialisation sees to. The knee at 40 px (not 20) keeps the pull
+  /// of correct occluded views (3x the noise) on a point that drifts along a single confident ray at a trial's end.
+  /// Measured (spline, bench --quick, seeds 1-3): paper's loss p95 16.0 mm, max 899 mm; flat beyond 20 px: 14.4 and
+  /// 511 mm (0.05 s knots); with the defaults, flat beyond 20 / 30 / 40 / 50 / 100 px: max 557 / 556 / 108 / 278 /
+  /// 278 mm at the same median and p95 (4.9, 13.5 mm); a tail slope of 0.01 or 0.03 instead: max 228, 774 mm.
+  costs::RobustLoss loss = costs::RobustLoss{5.0, 40.0, 0.0};
   /// Largest knot spacing of the spline (s); the trial is divided evenly. 0.04 s: swing feet and hands accelerate at
   /// > 50 m/s^2 for ~0.1 s, which 0.1 s knots cannot follow (their median error at those frames was 29 mm, the
   /// explicit fit's 7 mm; overall p95 39 -> 16 mm at 0.05 s, 13.5 mm at 0.04 s; 1/30 s: 13.4 mm).

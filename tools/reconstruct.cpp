@@ -36,7 +36,7 @@ KeypointSet keypointSetFor(const std::string& requested, bool explicitly_given, 
 int runReconstruct(int argc, char** argv, std::ostream& out, std::ostream& err) {
   CLI::App app{"Reconstruct 3D keypoint trajectories from 2D keypoints over the whole trial (.trc)", "mmc reconstruct"};
   trajectory::ReconstructionOptions options;
-  std::string calibration, keypoint_set_name = "BODY_25B", method = "spline", output, confidence_csv, loss = "paper";
+  std::string calibration, keypoint_set_name = "BODY_25B", method = "spline", output, confidence_csv, loss = "default";
   std::string units = "mm", axes = "world";
   std::vector<std::string> keypoints;
   double fps = 30.0;
@@ -68,9 +68,10 @@ int runReconstruct(int argc, char** argv, std::ostream& out, std::ostream& err) 
                  "skeleton: standard deviation of a limb's length about its constant (m; inf: off)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app.add_option("--loss", loss, "robust pixel loss: paper (quadratic to 5 px, linear to 10 px, then slope x0.1) or "
-                                 "seed (the seed code's: linear to 22.5 px)")
-      ->check(CLI::IsMember({"paper", "seed"}))
+  app.add_option("--loss", loss, "robust pixel loss: default (quadratic to 5 px, linear to 40 px, then flat), paper "
+                                 "(quadratic to 5 px, linear to 10 px, then slope x0.1) or seed (the seed code's: "
+                                 "linear to 22.5 px)")
+      ->check(CLI::IsMember({"default", "paper", "seed"}))
       ->capture_default_str();
   app.add_option("--confidence-threshold", options.confidence_threshold,
                  "detections with a confidence above this enter the fit, weighted by it")
@@ -114,7 +115,7 @@ int runReconstruct(int argc, char** argv, std::ostream& out, std::ostream& err) 
                      : method == "explicit" ? trajectory::ReconstructionMethod::kExplicit
                      : method == "implicit" ? trajectory::ReconstructionMethod::kImplicit
                                             : trajectory::ReconstructionMethod::kRobust;
-    options.loss = loss == "seed" ? costs::RobustLoss::seed() : costs::RobustLoss::paper();
+    if (loss != "default") options.loss = loss == "seed" ? costs::RobustLoss::seed() : costs::RobustLoss::paper();
     std::string last_stage;
     int last_step = -1;
     const trajectory::ReconstructionResult result = trajectory::reconstruct(

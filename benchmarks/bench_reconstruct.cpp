@@ -50,6 +50,7 @@ std::vector<std::uint64_t> g_seeds = {1, 2, 3};
 trajectory::ReconstructionOptions g_options;
 bool g_diagnose = false;
 bool g_no_table = false;
+std::string g_scenario_filter;  // --scenarios=: rows whose scenario name contains one of these (comma-separated)
 
 synth::KeypointSetModel keypointSetModel(const std::string& name, const std::string& file) {
   synth::KeypointSetModel m;
@@ -396,6 +397,15 @@ bool printTable() {
               "seen", "median", "p95", "max", "mean", "jitter", "GC_5", "feet", "step mm", "stride mm", "width mm", "s");
   bool ok = true;
   for (const Scenario& scenario : scenarios(g_quick)) {
+    if (!g_scenario_filter.empty()) {
+      bool wanted = false;
+      for (std::size_t start = 0; start <= g_scenario_filter.size();) {
+        const std::size_t end = std::min(g_scenario_filter.find(',', start), g_scenario_filter.size());
+        wanted = wanted || scenario.name.find(g_scenario_filter.substr(start, end - start)) != std::string::npos;
+        start = end + 1;
+      }
+      if (!wanted) continue;
+    }
     std::map<trajectory::ReconstructionMethod, Summary> summaries;
     for (trajectory::ReconstructionMethod method : g_methods) {
       std::vector<Figures> runs;
@@ -496,6 +506,7 @@ const char* const kHelp =
     "  --table-only  the accuracy table only (no timings)\n"
     "  --quick       the default scenario (normal 1.0 m/s) only\n"
     "  --timings-only  no table: the Google Benchmark timings only\n"
+    "  --scenarios=A,B  only the scenarios whose names contain A or B (e.g. 1.4,foot_drop)\n"
     "  --diagnose    --quick, then the aim points themselves (where seen, and everywhere: the ceiling of each column),\n"
     "                errors by acceleration, confident views and identity swaps, the worst keypoints\n"
     "                and the worst points, per method\n"
@@ -543,6 +554,8 @@ int main(int argc, char** argv) {
       table_only = true;
     } else if (std::strcmp(argv[i], "--quick") == 0) {
       g_quick = true;
+    } else if (std::strncmp(argv[i], "--scenarios=", 12) == 0) {
+      g_scenario_filter = argv[i] + 12;
     } else if (std::strcmp(argv[i], "--timings-only") == 0) {
       g_no_table = true;
     } else if (std::strcmp(argv[i], "--diagnose") == 0) {

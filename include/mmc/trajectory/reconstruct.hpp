@@ -23,7 +23,7 @@
 // neighbours in time (a vote, and a bound on acceleration), fitted by a spline with Huber weights, then without the
 // points 15 cm off.
 // Defaults and why (the synthetic world of a biased, temporally correlated detector, mmc_bench_reconstruct): see
-// ReconstructionOptions; there the spline fit has median 4.9 mm, p95 13.5 mm against the detector's aim points
+// ReconstructionOptions; there the spline fit has median 5.0 mm, p95 13.7 mm against the detector's aim points
 // (robust triangulation: 5.9 and 13.8 mm, reporting 81 % of the seen points against the spline's 99.5 %).
 // Support: a point (frame t, keypoint j) is reported only when, within +-support_window of t (0.5 s), there is a
 // frame at which at least two cameras saw j (confidence above 0.5), and when at least half of its confident views
@@ -96,9 +96,11 @@ struct ReconstructionOptions {
   /// > 50 m/s^2 for ~0.1 s, which 0.1 s knots cannot follow (their median error at those frames was 29 mm, the
   /// explicit fit's 7 mm; overall p95 39 -> 16 mm at 0.05 s, 13.5 mm at 0.04 s; 1/30 s: 13.4 mm).
   double knot_spacing = 0.04;
-  /// Standard deviation of the acceleration prior (m/s^2); +infinity turns the term off. With 0.04 s knots, 15 gives
-  /// the least p95 (10: +0.2 mm, jitter 0.76; 20: +0.1 mm) at a jitter of 0.85 of the truth's.
-  double acceleration_sigma = 15.0;
+  /// Standard deviation of the acceleration prior (m/s^2); +infinity turns the term off. Measured with 0.04 s knots
+  /// (bench, seeds 1-3; p95 mm / jitter at normal 1.0 m/s, 1.4 m/s, foot drop): 15: 13.5 / 0.85, 15.9 / 0.69,
+  /// 16.4 / 0.71; 25: 13.7 / 0.96, 15.7 / 0.79, 15.8 / 0.80; 40: 14.2 / 1.03, 15.9 / 0.87, 15.9 / 0.87. 25 keeps
+  /// the jitter near the truth's in the faster walks without giving up p95.
+  double acceleration_sigma = 25.0;
   /// Standard deviation of a limb's length about its fitted constant (m); +infinity (the default) turns the term off.
   /// The keypoint set's limbs join 13 pairs of biased keypoints across joints (whose distance is not constant): with
   /// 0.02 the spline's median, p95 and max are unchanged (measured), and the fit takes 40 % longer.

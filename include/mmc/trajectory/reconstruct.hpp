@@ -78,7 +78,8 @@ struct ReconstructionOptions {
   /// Detections with a confidence above this enter the reprojection term, weighted by it. The seed uses 0.5; the
   /// default keeps the low-confidence (occluded) detections at their low weight, because they still place a point
   /// that only one confident view sees: in the synthetic world (occluded views 0.35 +- 0.12 with 3x the pixel noise)
-  /// a threshold of 0.5 takes the spline fit's p95 from 16 to 69 mm and 0.2 or 0.3 are worse than 0.1.
+  /// with the defaults, thresholds of 0.1 / 0.3 / 0.5 give the spline fit a p95 of 13.7 / 19.5 / 57.8 mm and a max
+  /// of 0.17 / 5.0 / 8.5 m (bench, seeds 1-3).
   double confidence_threshold = 0.1;
   /// A view enters the reprojection term with the weight confidence^confidence_power (measured: 2 changes the
   /// spline's median and p95 by < 0.1 mm, 3 is worse).
@@ -102,12 +103,17 @@ struct ReconstructionOptions {
   /// the jitter near the truth's in the faster walks without giving up p95.
   double acceleration_sigma = 25.0;
   /// Standard deviation of a limb's length about its fitted constant (m); +infinity (the default) turns the term off.
-  /// The keypoint set's limbs join 13 pairs of biased keypoints across joints (whose distance is not constant): with
-  /// 0.02 the spline's median, p95 and max are unchanged (measured), and the fit takes 40 % longer.
+  /// At 0.02 m it is weak beside the reprojection term (a 1 cm error costs ~0.1 there, ~30 px^2 in ten views): the
+  /// spline's median, p95 and max were unchanged with it (bench, 0.05 s knots; also on a truly rigid limb of the
+  /// tests' scene), and the fit took 40 % longer (the limbs join keypoints into one Ceres problem).
   double limb_sigma = std::numeric_limits<double>::infinity();
   /// A point is reported when, within +- this (s), there is a frame at which >= min_support_cameras cameras saw it
   /// with a confidence above support_confidence (0.5 s: issue 9 asks for every point seen within 0.5 s).
   double support_window = 0.5;
+  /// A trade-off: feet that no two cameras see confidently (walkway ends, occlusion) are not reported, and the
+  /// footfalls there are lost: the aim points themselves, restricted to the points seen at 0.5, find 29 of 49
+  /// footfalls (45 unrestricted). At 0.3 / 0.2 the spline reports 99.0 / 99.6 % of all points and finds 39 / 43
+  /// footfalls, at a p95 of 15.4 / 15.9 mm against 13.5 (measured with sigma_a 15).
   double support_confidence = 0.5;
   /// A reported point fails (is dropped, counted unsupported) when fewer than half of its views with a confidence
   /// above support_confidence (without one: of its views above the threshold) see it within this (px) in front of

@@ -163,7 +163,7 @@ bool check() {
   const Row r = fitAndScore(s, s.sets.front().markers, {});
   printHeader("check: a 3 s session's true markers, default options");
   printRow("true markers, seed 1", r);
-  return r.angles.flexion_max < 6.0 && r.marker_rms_mm < 8.0;  // measured 5.0 deg, 5.5 mm
+  return r.angles.flexion_max < 5.0 && r.marker_rms_mm < 2.0;  // measured 3.2 deg, 0.2 mm
 }
 
 void tables(bool quick) {
@@ -221,7 +221,7 @@ void tables(bool quick) {
   }
   printHeader("priors: seed 1, 10 s, spline reconstruction (offset weights anatomical / tracking, scale prior)");
   for (const auto& [a, t, w] : std::vector<std::tuple<double, double, double>>{
-           {100.0, 10.0, 0.2}, {10.0, 1.0, 0.2}, {1.0, 0.1, 0.2}, {0.01, 0.001, 0.01}}) {
+           {100.0, 10.0, 0.2}, {10.0, 1.0, 0.2}, {1.0, 0.1, 0.2}, {0.1, 0.01, 0.2}, {0.01, 0.001, 0.01}}) {
     fit::FitOptions o;
     o.anatomical_offset_weight = a;
     o.tracking_offset_weight = t;

@@ -49,10 +49,10 @@ TEST(FitTool, FitsTheTrueMarkersOfASyntheticSession) {
   const Motion motion = io::readMot(fs::path(out) / "markers.mot").motion;
   const Motion truth = io::readMot(fs::path(session) / "truth" / "motion.mot").motion;
   ASSERT_EQ(motion.frames, truth.frames);
-  // Exact markers, but displaced on the body up to 2 cm and held by the published offset priors (100 / 10): measured
-  // 0.4-3.9 degrees on this session (the 10 s demo session: 0.4-1.6 hip, 0.8-3.6 knee).
+  // Exact markers, but displaced on the body up to 2 cm: the fit absorbs the displacements into the offsets (the
+  // 10 s demo session: 0.6-0.7 hip, 0.3-0.5 knee).
   for (const char* name : {"hip_flexion_r", "hip_flexion_l", "knee_angle_r", "knee_angle_l"})
-    EXPECT_LT(rmseDeg(motion, truth, name), 5.0) << name;
+    EXPECT_LT(rmseDeg(motion, truth, name), 2.0) << name;
   const Subject fitted = io::readSubjectToml(fs::path(out) / "subject.toml").body;
   const Subject true_subject = io::readSubjectToml(fs::path(session) / "movi87" / "truth" / "subject.toml").body;
   const metrics::SubjectErrors errors = metrics::subjectErrors(fitted, true_subject);

@@ -95,8 +95,15 @@ struct FitOptions {
   bool fit_offsets = true;
   double scale_prior_weight = 0.2;     ///< every group's scales toward s_0 (the seed's 0.2)
   double symmetry_prior_weight = 0.2;  ///< right and left groups equal
-  double anatomical_offset_weight = 100.0;  ///< offset prior of anatomical markers (published: 100)
-  double tracking_offset_weight = 10.0;     ///< offset prior of tracking markers (published: 10)
+  /// Offset prior weights of anatomical and tracking markers (m^-2, against the data summed over the sampled
+  /// frames). The published pipeline's are 100 and 10 in nimblephysics' units; in these units they hold the offsets
+  /// so tight that the detector's per-keypoint bias (1-3 cm) is not absorbed. Measured on 10 s spline
+  /// reconstructions (mmc_bench_fit --table and three seeds of mmc fit): hip / knee / ankle flexion RMSE mean
+  /// 2.8 deg at 100 / 10, 2.0 at 10 / 1, 1.6 at 1 / 0.1 (seed 1), model markers 9.6 / 3.6 / 2.9 mm from the aim
+  /// points; weaker still (0.01 / 0.001) lets constant segment rotations into the offsets (4.4 deg). The published
+  /// ratio is kept, the scale is the measured best.
+  double anatomical_offset_weight = 1.0;
+  double tracking_offset_weight = 0.1;
   double max_offset_m = 0.05;               ///< |o - o_model| per axis at most (published: 5 cm)
   double min_scale = 0.5, max_scale = 2.0;
   ceres::LinearSolverType linear_solver = ceres::DENSE_SCHUR;

@@ -15,6 +15,8 @@ option(MMC_BUILD_TESTS "Build the mmc tests" ${MMC_TOP_LEVEL})
 option(MMC_BUILD_BENCHMARKS "Build the mmc benchmarks" ${MMC_TOP_LEVEL})
 option(MMC_BUILD_TOOLS "Build the mmc command-line tool" ${MMC_TOP_LEVEL})
 option(MMC_INSTALL "Generate the install target" ${MMC_TOP_LEVEL})
+option(MMC_BUILD_FUZZERS "Build the libFuzzer targets of the readers (tests/fuzz, clang only)" OFF)
+option(MMC_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer, no recovery" OFF)
 
 if(MMC_TOP_LEVEL)
   if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -25,6 +27,12 @@ if(MMC_TOP_LEVEL)
     set(CMAKE_CXX_COMPILER_LAUNCHER ${MMC_CCACHE})
   endif()
   set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+endif()
+
+if(MMC_SANITIZE)
+  # scripts/test-sanitizers.sh: the whole suite under ASan + UBSan; any report stops the test that made it.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()
 
 # --- dependencies of the header targets -------------------------------------------------------------
@@ -111,9 +119,14 @@ endif()
 
 include(cmake/mmcTesting.cmake)
 
-if(MMC_BUILD_TESTS)
+if(MMC_BUILD_TESTS OR MMC_BUILD_FUZZERS)
   enable_testing()
+endif()
+if(MMC_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(MMC_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 if(MMC_BUILD_TOOLS)
   add_subdirectory(tools)

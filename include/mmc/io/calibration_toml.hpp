@@ -159,6 +159,19 @@ class TomlCameraTable {
     return {v[0], v[1], v[2]};
   }
 
+  /// The translation of camera_from_world in metres. Its length is the camera's distance from the world origin;
+  /// beyond kMaxCameraDistance it is refused as a calibration in millimetres (anipose writes whatever unit its
+  /// board was given in), which would otherwise triangulate a subject a thousand times too large.
+  static constexpr double kMaxCameraDistance = 100.0;  // m: larger than any capture room
+  Eigen::Vector3d translation(const std::string& key) const {
+    const Eigen::Vector3d t = vector3(key);
+    if (t.norm() > kMaxCameraDistance) {
+      fail(key, table_.get(key), str("the camera is ", t.norm(), " m from the world origin: a calibration in ",
+                                     "millimetres? (expected metres, within ", kMaxCameraDistance, " m)"));
+    }
+    return t;
+  }
+
   /// size = [width, height]: positive whole numbers (written as integers or floats).
   std::pair<int, int> imageSize(const std::string& key) const {
     const std::string expected = "[width, height] in pixels";
@@ -286,7 +299,7 @@ inline CameraRig readCaliscopeCameraArray(const std::filesystem::path& file,
     const Eigen::Matrix3d K = camera_table.matrix3("matrix");
     auto [kind, distortion] = camera_table.distortionModel("distortions", options);
     const auto rotation = camera_table.rotation("rotation");
-    const Eigen::Vector3d translation = camera_table.vector3("translation");
+    const Eigen::Vector3d translation = camera_table.translation("translation");
     entries.push_back({id, camera_table.makeCamera(str("cam_", id), width, height, kind, K, std::move(distortion),
                                                    rotation, translation)});
   }
@@ -340,7 +353,7 @@ inline CameraRig readCalibrationToml(const std::filesystem::path& file, const Ca
     const Eigen::Matrix3d K = camera_table.matrix3("matrix");
     auto [kind, distortion] = camera_table.distortionModel("distortions", options);
     const auto rotation = camera_table.rotation("rotation");
-    const Eigen::Vector3d translation = camera_table.vector3("translation");
+    const Eigen::Vector3d translation = camera_table.translation("translation");
     entries.push_back({detail::lineOf(*table), table_name,
                        camera_table.makeCamera(camera_name, width, height, kind, K, std::move(distortion), rotation,
                                                translation)});

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -122,6 +123,7 @@ inline MarkerSet readMarkerSet(const std::string& path) {
   set.model = header->get("model") ? detail::requireString(*header, "model", path, "[marker_set]") : "";
   const toml::array* markers = root["marker"].as_array();
   check(markers != nullptr && !markers->empty(), path, "expected [[marker]] tables");
+  std::set<std::string> names;
   for (std::size_t i = 0; i < markers->size(); ++i) {
     const toml::table* t = (*markers)[i].as_table();
     check(t != nullptr, path, "marker ", i, ": expected a table");
@@ -140,7 +142,7 @@ inline MarkerSet readMarkerSet(const std::string& path) {
       m.weight = detail::requireNumber(*w, path, element + " weight");
       check(m.weight >= 0, path, element, ": weight must be non-negative");
     }
-    for (const auto& other : set.markers) check(other.name != m.name, path, element, ": defined twice");
+    check(names.insert(m.name).second, path, element, ": defined twice");
     set.markers.push_back(m);
   }
   return set;
@@ -178,9 +180,9 @@ inline KeypointSet readKeypointSet(const std::string& path) {
   set.name = detail::requireString(*t, "name", path, "[keypoint_set]");
   set.names = detail::stringArray(t->get("keypoints"), path, "[keypoint_set] keypoints");
   check(!set.names.empty(), path, "[keypoint_set] keypoints: expected a non-empty array of names");
-  for (std::size_t i = 0; i < set.names.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j)
-      check(set.names[i] != set.names[j], path, "[keypoint_set] keypoints: '", set.names[i], "' appears twice");
+  std::set<std::string> seen;  // a set, not pairs: a hostile file of many names must not take quadratic time
+  for (const std::string& name : set.names)
+    check(seen.insert(name).second, path, "[keypoint_set] keypoints: '", name, "' appears twice");
   set.limbs = detail::namePairs(t->get("limbs"), set, path, "limbs");
   set.left_right = detail::namePairs(t->get("left_right"), set, path, "left_right");
   return set;

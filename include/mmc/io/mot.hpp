@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -71,7 +72,7 @@ struct MotReadOptions {
 /// recorded but the column labels and the rows decide (OpenSim's own example files say 40 columns and hold 32);
 /// fields are separated by tabs or spaces; a trailing separator is allowed. Throws mmc::Error naming the file and
 /// line for a missing `endheader`, a missing `time` column, a row with a different number of fields, or a field
-/// that is not a number.
+/// that is not a finite number (NaN and infinities included: writeMot() cannot write them either).
 inline MotFile readMot(const std::filesystem::path& file, const MotReadOptions& options = {}) {
   const std::string where = file.string();
   std::ifstream in(file, std::ios::binary);
@@ -112,7 +113,7 @@ inline MotFile readMot(const std::filesystem::path& file, const MotReadOptions& 
     } else if (key == "nrows" || key == "ncolumns") {
       char* end = nullptr;
       const long n = std::strtol(value.c_str(), &end, 10);
-      check(end != value.c_str() && *end == '\0' && n >= 0, where,
+      check(end != value.c_str() && *end == '\0' && n >= 0 && n <= std::numeric_limits<int>::max(), where,
             str("line ", line_number, ": ", key, ": expected a non-negative integer, got '", value, "'"));
       (key == "nrows" ? result.header_rows : result.header_columns) = static_cast<int>(n);
     }
@@ -176,6 +177,10 @@ inline MotFile readMot(const std::filesystem::path& file, const MotReadOptions& 
       const double v = std::strtod(begin, &end);
       check(end != begin && *end == '\0', where,
             str("line ", line_number, ", column ", i + 1, ": expected a number, got '", fields[i], "'"));
+      // writeMot() refuses NaN and infinities, and a NaN time would make the rate meaningless: refuse them here too.
+      check(std::isfinite(v), where,
+            str("line ", line_number, ", column ", i + 1, " (", labels[i], "): expected a finite number, got '", fields[i],
+                "'"));
       if (i == 0)
         result.time.push_back(v);
       else

@@ -6,7 +6,8 @@
 // padded with spaces and ended by '\n' so that the data starts at a multiple of 64 bytes, then the values in C order.
 // mmc writes version 1.0 ('<f8' little-endian doubles, '<U<n>' UTF-32 strings). It reads versions 1.0, 2.0 and 3.0
 // (uint32 header length), C order, little- or big-endian floats ('f4', 'f8'), integers ('i1'...'i8', 'u1'...'u8'),
-// booleans ('b1') as numbers, and '<U' / '|S' strings; not Fortran order, structured or object (pickled) arrays.
+// booleans ('b1') as numbers, and '<U' / '|S' strings (UTF-8 in memory, so '|S' bytes must be UTF-8); not Fortran
+// order, structured or object (pickled) arrays.
 //
 // .npz: a zip archive of `<name>.npy` entries, as numpy.savez writes it. mmc writes the entries uncompressed
 // ("stored"), with the zip local headers, central directory and CRC-32 written here, and Zip64 records only when an
@@ -133,6 +134,8 @@ inline std::u32string utf8ToCodePoints(const std::string& text, const std::strin
       check((next & 0xC0) == 0x80, where, "invalid UTF-8 in '", text, "'");
       cp = (cp << 6) | (next & 0x3F);
     }
+    check(cp <= 0x10FFFF && (cp < 0xD800 || cp > 0xDFFF), where, "invalid UTF-8 in '", text,
+          "' (a surrogate or a code point beyond U+10FFFF)");
     out.push_back(cp);
     i += static_cast<std::size_t>(extra) + 1;
   }
@@ -388,10 +391,10 @@ inline NpyDtype parseDtype(const std::string& descr, const std::string& where) {
       dtype.size = 1;
       break;
     case 'U':
-      dtype.size = 4 * count;
-      break;
     case 'S':
-      dtype.size = count;
+      // A zero-width string would let a shape of any size pass the data-size check with no data at all.
+      if (count == 0) throw bad("strings of width 0 (expected e.g. '<U12')");
+      dtype.size = dtype.kind == 'U' ? 4 * count : count;
       break;
     default:
       throw bad("mmc reads floats, integers, booleans and strings");
@@ -438,6 +441,8 @@ inline NpyArray parseNpy(const unsigned char* bytes, std::size_t size, const std
       if (dtype.kind == 'S') {
         const char* chars = reinterpret_cast<const char*>(data + e * dtype.size);
         value.assign(chars, std::find(chars, chars + dtype.size, '\0'));
+        // NpyArray::strings are UTF-8 (what writeNpy writes back as '<U'): bytes that are not are refused here.
+        utf8ToCodePoints(value, str(where, ": string ", e));
       } else {
         for (std::size_t i = 0; i < dtype.size / 4; ++i) {
           const unsigned char* p = data + e * dtype.size + 4 * i;

@@ -201,6 +201,8 @@ inline std::vector<PeopleDetections::Person> parseOpenPoseJson(const std::string
     root = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& error) {
     throw Error(where, str("malformed JSON at byte ", error.byte, " of ", text.size(), ": ", error.what()));
+  } catch (const nlohmann::json::exception& error) {  // e.g. out_of_range for a number beyond a double (1e400)
+    throw Error(where, str("invalid JSON: ", error.what()));
   }
   check(root.is_object(), where, "expected a JSON object with a 'people' array, got a JSON ", root.type_name());
   const auto people_it = root.find("people");

@@ -93,6 +93,12 @@ inline SubjectFile readSubjectToml(const std::filesystem::path& file) {
   s.sex = *sex;
   const auto stature = (*subject)["stature"].value<double>(), mass = (*subject)["mass"].value<double>();
   check(stature && mass, where, "[subject]: expected numbers stature and mass");
+  // A stature in mm (1800) or NaN would scale every prior silently: metres below 3, kg below 1000 (0: unknown, as
+  // `mmc fit` writes a fitted subject).
+  check(std::isfinite(*stature) && *stature >= 0.0 && *stature < 3.0, where, "[subject] stature: expected a height ",
+        "in metres (0 <= stature < 3, 0 when unknown), got ", *stature);
+  check(std::isfinite(*mass) && *mass >= 0.0 && *mass < 1000.0, where, "[subject] mass: expected a mass in kg ",
+        "(0 <= mass < 1000, 0 when unknown), got ", *mass);
   s.stature = *stature;
   s.mass = *mass;
   s.model = (*subject)["model"].value_or(std::string());
@@ -129,6 +135,8 @@ inline SubjectFile readSubjectToml(const std::filesystem::path& file) {
       const auto name = n.value<std::string>();
       check(name.has_value() && std::find(found.begin(), found.end(), *name) != found.end(), where,
             str("[subject] ", key, ": every name must have its entry in the file"));
+      check(std::find(ordered.begin(), ordered.end(), *name) == ordered.end(), where,
+            str("[subject] ", key, ": '", *name, "' is listed twice"));
       ordered.push_back(*name);
     }
     check(ordered.size() == found.size(), where, str("[subject] ", key, ": expected ", found.size(), " names"));

@@ -282,6 +282,12 @@ inline MarkerTrajectories readTrc(const std::filesystem::path& file, const TrcRe
   check(names.size() >= 2 && names[0] == "Frame#" && names[1] == "Time", reader.at(),
         "expected the column names 'Frame#', 'Time' and the marker names");
   names.erase(names.begin(), names.begin() + 2);
+  std::map<std::string, std::size_t> column_of;  // markers are found by name downstream: one column per name
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const auto [it, inserted] = column_of.emplace(names[i], i);
+    check(inserted, reader.at(), "marker '", names[i], "' is named twice (markers ", it->second + 1, " and ", i + 1,
+          ")");
+  }
   check(static_cast<int>(names.size()) == num_markers, reader.at(), names.size(), " marker names, but NumMarkers is ",
         num_markers);
   const std::vector<std::string> axes =

@@ -165,6 +165,12 @@ inline kinematics::Model<double> loadUrdf(const std::string& path) {
   check(urdf != nullptr, path, "urdfdom could not parse the robot description (check origins, axes and limits)");
   urdf::LinkConstSharedPtr root = urdf->getRoot();
   check(root != nullptr, path, "no root link");
+  // urdfdom parses the XML with its own parser; where the two read a name differently (a bare '&', bytes that are
+  // not UTF-8) the joint would be unknown to the checks above: refuse the file rather than guess.
+  for (const auto& [name, joint] : urdf->joints_) {
+    check(file_index.count(name) > 0, path, "joint '", name, "': urdfdom reads a joint name that the XML check does ",
+          "not find (a name with '&', '<' or bytes that are not UTF-8?)");
+  }
 
   // Depth-first order, children in the order of their joints in the file.
   std::vector<urdf::LinkConstSharedPtr> order;

@@ -95,7 +95,8 @@ inline void writeWalkwayCsv(const std::filesystem::path& file, const std::vector
   writeFileAtomically(file, walkwayCsvString(footfalls, direction));
 }
 
-/// Reads a walkway file. Throws mmc::Error naming the file, the line and the field.
+/// Reads a walkway file. Throws mmc::Error naming the file, the line and the field (a missing or extra field, a
+/// field that is not a finite number, an unknown side or initial contact).
 inline std::vector<WalkwayFootfall> readWalkwayCsv(const std::filesystem::path& file) {
   const std::string where = file.string();
   std::ifstream in(file, std::ios::binary);
@@ -125,6 +126,9 @@ inline std::vector<WalkwayFootfall> readWalkwayCsv(const std::filesystem::path& 
       const double v = std::strtod(f[i].c_str(), &end);
       check(end != f[i].c_str() && *end == '\0', where,
             str("line ", number, ", field ", i + 1, ": expected a number, got '", f[i], "'"));
+      // NaN or infinite times and positions would poison the footfall order and every gait parameter.
+      check(std::isfinite(v), where, str("line ", number, ", field ", i + 1, ": expected a finite number, got '", f[i],
+                                         "' (leave an undefined parameter empty)"));
       return v;
     };
     WalkwayFootfall row;

@@ -5,6 +5,7 @@ set -euo pipefail
 if [ "${MMC_SKIP_APT:-0}" = "1" ]; then exit 0; fi
 packages=(
   build-essential cmake ninja-build ccache pkg-config python3 python3-numpy
+  clang-14 libclang-rt-14-dev
   libeigen3-dev libceres-dev liburdfdom-dev libtinyxml2-dev libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
   libopencv-dev libgtest-dev libgmock-dev libbenchmark-dev
   libdart-dev libdart-utils-urdf-dev liborocos-kdl-dev libkdl-parser-dev

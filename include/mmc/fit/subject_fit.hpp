@@ -15,7 +15,8 @@
 //   0.5 sum_{t,m} w_tm rho(|p_m(q_t, s, o) - x_tm|^2)          w = marker weight x confidence, rho = Huber (m)
 // + 0.5 sum_t sum_c limit_c(q_t)^2                              soft joint limits (weight 5), coordinate tasks
 // + 0.5 w_s sum_g |s_g - s_0|^2 + 0.5 w_lr sum_{r,l} |s_r - s_l|^2
-// + 0.5 sum_m w_o(m) |o_m - o_m,model|^2                        w_o anatomical / tracking; |o - o_model|_inf <= 5 cm
+// + 0.5 sum_m w_o(m) |o_m - o_m,model|^2                        w_o anatomical 1 / tracking 0.1 (m^-2);
+//                                                                |o - o_model|_inf <= 5 cm
 // Locked coordinates stay at their default; scales are bounded to [0.5, 2].
 #pragma once
 
@@ -85,7 +86,8 @@ inline void frameTargets(const kinematics::Model<double>& model, const MarkerTra
   }
 }
 
-/// The knobs of fitting, with the published defaults where there are published values.
+/// The knobs of fitting: the published values where there are some (limits weight 5, scale prior 0.2, 150 frames,
+/// 10 trials, 5 cm offsets), except the offset prior weights (measured, see there).
 struct FitOptions {
   IkOptions ik;  ///< per-frame IK (Huber knee, soft limits weight 5, tasks) for steps 2 and 4
   double min_confidence = 0.0;  ///< points at or below this confidence are not used
@@ -96,8 +98,9 @@ struct FitOptions {
   double scale_prior_weight = 0.2;     ///< every group's scales toward s_0 (the seed's 0.2)
   double symmetry_prior_weight = 0.2;  ///< right and left groups equal
   /// Offset prior weights of anatomical and tracking markers (m^-2, against the data summed over the sampled
-  /// frames). The published pipeline's are 100 and 10 in nimblephysics' units; in these units they hold the offsets
-  /// so tight that the detector's per-keypoint bias (1-3 cm) is not absorbed. Measured on 10 s spline
+  /// frames). The published pipeline's are 100 and 10 (its cost's normalisation is not reproduced here); against
+  /// this problem's data term they hold the offsets so tight that the detector's per-keypoint bias (1-3 cm) is not
+  /// absorbed. Measured on 10 s spline
   /// reconstructions (mmc_bench_fit --table and three seeds of mmc fit): hip / knee / ankle flexion RMSE mean
   /// 2.8 deg at 100 / 10, 2.0 at 10 / 1, 1.6 at 1 / 0.1 (seed 1), model markers 9.6 / 3.6 / 2.9 mm from the aim
   /// points; weaker still (0.01 / 0.001) lets constant segment rotations into the offsets (4.4 deg). The published

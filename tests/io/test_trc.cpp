@@ -8,6 +8,8 @@
 #include <mmc/io/trc.hpp>
 
 #include <cmath>
+#include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +17,10 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 
@@ -293,4 +299,49 @@ TEST(Trc, FailedWritesLeaveTheOldFile) {
   const fs::path nowhere = folder.path() / "no" / "such" / "folder" / "x.trc";
   expectError([&] { mmc::io::writeTrc(nowhere, mmc::MarkerTrajectories(1, {"A"}, 30.0)); },
               {nowhere.string(), "cannot write"});
+}
+
+/// A write killed midway (SIGKILL: no destructor, no cleanup) leaves the old file as it was, never a partial one:
+/// writeTrc writes a temporary file and renames it over the old one only when it is complete.
+TEST(TrcAtomicWrite, KilledMidwayLeavesTheOldFile) {
+  const mmc::test::TemporaryFolder folder("mmc_test_trc_kill_");
+  const fs::path file = folder.file("markers.trc");
+  mmc::MarkerTrajectories small(2, {"A"}, 100.0);
+  small.xyz.assign(6, 0.5);
+  small.confidence.assign(2, 1.0);
+  mmc::io::writeTrc(file, small);
+  const std::string old_contents = mmc::test::readFile(file);
+
+  // ~80 MB of text: long enough to be killed while the temporary file grows.
+  std::vector<std::string> names;
+  for (int m = 0; m < 87; ++m) names.push_back("marker_" + std::to_string(m));
+  mmc::MarkerTrajectories large(60000, names, 100.0);
+  for (std::size_t i = 0; i < large.xyz.size(); ++i) large.xyz[i] = 0.1234567 + 1e-7 * static_cast<double>(i);
+  std::fill(large.confidence.begin(), large.confidence.end(), 1.0);
+
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    mmc::io::writeTrc(file, large);
+    std::_Exit(0);
+  }
+  // Kill it once its temporary file holds a megabyte (a tenth of a second at most; the whole file is ~80 MB).
+  bool killed_midway = false;
+  for (int wait = 0; wait < 20000 && !killed_midway; ++wait) {
+    for (const auto& entry : fs::directory_iterator(folder.path())) {
+      std::error_code ec;
+      const auto name = entry.path().filename().string();
+      if (name.rfind(".markers.trc.tmp-", 0) == 0 && fs::file_size(entry.path(), ec) > (1u << 20) && !ec) {
+        kill(child, SIGKILL);
+        killed_midway = true;
+        break;
+      }
+    }
+    if (!killed_midway) usleep(500);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(killed_midway && WIFSIGNALED(status)) << "the write finished before it could be killed";
+  EXPECT_EQ(mmc::test::readFile(file), old_contents) << "the old file must be left as it was";
+  EXPECT_NO_THROW(mmc::io::readTrc(file));
 }

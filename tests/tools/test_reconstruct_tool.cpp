@@ -11,6 +11,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -74,6 +76,65 @@ TEST(ReconstructTool, SplineFitOfASyntheticSessionBeatsTriangulation) {
   EXPECT_GT(s.count, r.count);    // the fit bridges what per-frame triangulation leaves out
   EXPECT_LT(s.median, r.median);  // and is more accurate where both report
   EXPECT_LT(s.median, 0.010);  // robust triangulation: ~7 mm from the aim points on these short walks
+}
+
+/// Every file of a folder (relative path -> bytes).
+std::map<std::string, std::string> filesOf(const fs::path& folder) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(folder))
+    if (entry.is_regular_file()) files[fs::relative(entry.path(), folder).string()] = test::readFile(entry.path());
+  return files;
+}
+
+/// The same inputs and seed give the same bytes: two `mmc synth` runs write identical sessions, and two spline
+/// reconstructions with one solver thread write the same .trc. With 2 and 4 threads the last bits differ (2e-14 m
+/// measured: Ceres sums in another order; issue 12 leaves bitwise identity across thread counts open), so across
+/// thread counts the points must agree within 0.1 mm.
+TEST(ReconstructTool, SameInputsGiveTheSameBytesAcrossRunsAndThreadCounts) {
+  const test::TemporaryFolder dir("mmc_determinism_");
+  const std::string first = dir.file("first").string(), second = dir.file("second").string();
+  for (const std::string& session : {first, second}) {
+    ASSERT_EQ(run(runSynth, {"mmc synth", "--out", session, "--duration", "1", "--keypoints", "movi87", "--quiet"})
+                  .code,
+              0);
+  }
+  const auto a = filesOf(first), b = filesOf(second);
+  ASSERT_GT(a.size(), 5u);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, bytes] : a) {
+    const auto other = b.find(name);
+    ASSERT_NE(other, b.end()) << name;
+    EXPECT_TRUE(bytes == other->second) << name << " differs between two runs";
+  }
+  std::vector<std::string> outputs;
+  for (const std::string threads : {"1", "1", "2", "4"}) {
+    // The same file name in each run's folder: the .trc header holds it.
+    const fs::path folder = dir.file("run_" + std::to_string(outputs.size()));
+    fs::create_directories(folder);
+    const std::string out = (folder / "spline.trc").string();
+    const Result r = run(runReconstruct, {"mmc reconstruct", "--calibration", first + "/calibration.toml",
+                                          "--keypoints", first + "/movi87/keypoints.npz", "--method", "spline",
+                                          "--threads", threads, "--out", out});
+    ASSERT_EQ(r.code, 0) << r.err;
+    outputs.push_back(out);
+  }
+  EXPECT_TRUE(test::readFile(outputs[0]) == test::readFile(outputs[1])) << "two 1-thread runs differ";
+  const MarkerTrajectories one = io::readTrc(outputs[0]);
+  for (std::size_t i = 2; i < outputs.size(); ++i) {
+    const MarkerTrajectories other = io::readTrc(outputs[i]);
+    ASSERT_EQ(other.frames, one.frames);
+    ASSERT_EQ(other.numMarkers(), one.numMarkers());
+    double largest = 0.0;
+    for (int f = 0; f < one.frames; ++f) {
+      for (int k = 0; k < one.numMarkers(); ++k) {
+        ASSERT_EQ(one.point(f, k).allFinite(), other.point(f, k).allFinite()) << "frame " << f << " marker " << k;
+        if (one.point(f, k).allFinite()) largest = std::max(largest, (one.point(f, k) - other.point(f, k)).norm());
+      }
+    }
+    std::cout << "spline fit, 1 vs " << (i == 2 ? 2 : 4) << " threads: largest point difference " << largest * 1e3
+              << " mm\n";
+    EXPECT_LT(largest, 1e-4);
+  }
 }
 
 TEST(ReconstructTool, BadInputIsOneErrorAndNoOutput) {

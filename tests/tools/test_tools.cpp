@@ -309,5 +309,35 @@ TEST(Tools, EvalScoresASyntheticSessionsTruthPerfectlyAndItsTriangulationSensibl
   EXPECT_NE(short_markers.err.find("noisy.trc"), std::string::npos) << short_markers.err;
 }
 
+/// docs/bad-input.md, the tools' column: a bad input file is one line on stderr naming the file and what was
+/// expected, exit code 1, and no output file.
+TEST(Tools, BadInputFilesExitOneWithOneLineNamingTheFile) {
+  const TemporaryFolder folder("mmc_test_tools_");
+  const fs::path urdf = folder.write("broken.urdf", "<robot name=\"r\"><link name=\"a\"/><link name=\"a\"/></robot>");
+  const Result model = run(runMmc, {"mmc", "model", "info", urdf.string()});
+  EXPECT_EQ(model.code, 1);
+  EXPECT_EQ(model.out, "");
+  EXPECT_EQ(model.err.rfind("mmc model info: " + urdf.string() + ": ", 0), 0u) << model.err;
+  EXPECT_NE(model.err.find("link 'a' is defined twice"), std::string::npos) << model.err;
+  EXPECT_EQ(count(model.err, "\n"), 1) << "one line: " << model.err;
+
+  // A calibration in millimetres, refused before anything is triangulated.
+  std::string calibration = readFile(kPose2SimSession + "/S00_Calibration/Calib_qualisys.toml");
+  const std::size_t at = calibration.find("translation = [");
+  ASSERT_NE(at, std::string::npos);
+  calibration.replace(at, calibration.find('\n', at) - at, "translation = [1500.0, -820.0, 3200.0]");
+  const fs::path millimetres = folder.write("calib_mm.toml", calibration);
+  const fs::path out = folder.file("static.trc");
+  const Result triangulate =
+      run(runTriangulate, {"mmc triangulate", "--calibration", millimetres.string(), "--keypoints",
+                           kPose2SimSession + "/S00_P00_Participant/S00_P00_T00_StaticTrial", "--keypoint-set",
+                           "BODY_25B", "--fps", "60", "--out", out.string()});
+  EXPECT_EQ(triangulate.code, 1);
+  EXPECT_EQ(triangulate.err.rfind("mmc triangulate: " + millimetres.string() + ": ", 0), 0u) << triangulate.err;
+  EXPECT_NE(triangulate.err.find("millimetres"), std::string::npos) << triangulate.err;
+  EXPECT_EQ(count(triangulate.err, "\n"), 1) << "one line: " << triangulate.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 }  // namespace
 }  // namespace mmc::tools

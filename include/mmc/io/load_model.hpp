@@ -29,6 +29,9 @@ inline kinematics::Model<double> loadModel(const std::string& path, const std::s
   ModelConfig config;
   if (!config_path.empty()) config = readModelConfig(config_path);
   const std::string urdf_path = path_is_sidecar ? config.urdf_path : path;
+  if (path_is_sidecar)  // name the sidecar that points nowhere, not only the missing URDF
+    check(fs::exists(urdf_path), config_path, "[model] urdf = '",
+          fs::path(urdf_path).filename().string(), "': no such file (", urdf_path, ")");
   if (!config_path.empty() && !path_is_sidecar)  // a sidecar found beside the URDF must be about this URDF
     check(fs::exists(config.urdf_path) && fs::equivalent(config.urdf_path, urdf_path), config_path,
           "[model] urdf = '", config.urdf_path, "' is not ", urdf_path, " (rename one of them)");

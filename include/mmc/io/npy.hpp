@@ -285,7 +285,11 @@ class NpyHeaderParser {
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
-    throw Error(where_, str("bad .npy header at character ", pos_, ": ", what, " (header: ", text_, ")"));
+    std::string header = text_;  // without the padding and the '\n' that ends it: the message stays one line
+    while (!header.empty() && std::isspace(static_cast<unsigned char>(header.back()))) header.pop_back();
+    for (char& c : header)
+      if (c == '\n' || c == '\r') c = ' ';
+    throw Error(where_, str("bad .npy header at character ", pos_, ": ", what, " (header: ", header, ")"));
   }
   char peek() const { return pos_ < text_.size() ? text_[pos_] : '\0'; }
   void skipSpace() {

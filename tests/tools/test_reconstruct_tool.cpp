@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "commands.hpp"
+#include "tool_util.hpp"
 
 #include <mmc/io/trc.hpp>
 
@@ -22,19 +23,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-Result run(CommandFunction command, const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  Result r;
-  r.code = runWithArgs(command, args, out, err);
-  r.out = out.str();
-  r.err = err.str();
-  return r;
-}
+using tool_test::Result;
+using tool_test::run;
 
 /// Median and maximum distance (m) of the finite points of `result` to `truth`, and how many there are.
 struct Distances {

@@ -3,6 +3,7 @@
 
 #include "../test_util.hpp"
 #include "commands.hpp"
+#include "tool_util.hpp"
 
 #include <mmc/io/trc.hpp>
 
@@ -21,19 +22,8 @@ namespace fs = std::filesystem;
 
 const std::string kModels = std::string(MMC_SOURCE_DIR) + "/models/rajagopal_neck/";
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-Result run(CommandFunction command, const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  Result r;
-  r.code = runWithArgs(command, args, out, err);
-  r.out = out.str();
-  r.err = err.str();
-  return r;
-}
+using tool_test::Result;
+using tool_test::run;
 
 int count(const std::string& text, const std::string& what) {
   int n = 0;

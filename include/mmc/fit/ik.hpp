@@ -79,12 +79,9 @@ class IkSolver {
     Hb_.resize(longest, longest);
     gb_.resize(longest);
     const int nq = model.numCoordinates();
-    free_index_.assign(nq, -1);
     for (int c = 0; c < nq; ++c)
       if (!model.coordinate(c).locked) {
-        free_index_[c] = num_free_;
         free_coordinates_.push_back(c);
-        ++num_free_;
       }
     findRoot();
     if (options_.hard_limits)
@@ -476,10 +473,10 @@ class IkSolver {
   const kinematics::Model<double>* model_;
   IkOptions options_;
   kinematics::Data<double> data_;
-  std::vector<int> free_index_, free_coordinates_, root_coordinates_;
+  std::vector<int> free_coordinates_, root_coordinates_;
   std::vector<bool> root_markers_;
   std::vector<std::size_t> marker_depths_;  ///< the distinct path lengths of the marker bodies beyond the root
-  int num_free_ = 0, heading_ = -1;
+  int heading_ = -1;
   std::vector<costs::CoordinateTerm> terms_, hard_;
   Eigen::MatrixXd H_, A_;
   Eigen::VectorXd g_, step_, inliers_, gb_;

@@ -17,6 +17,7 @@ set(MMC_CORE_TEST_SOURCES
   io/test_openpose_json.cpp
   io/test_npy.cpp
   io/test_trc.cpp
+  io/test_osim.cpp
   io/test_bad_input.cpp
   synth/test_synth.cpp
   synth/test_synth_config.cpp

@@ -34,7 +34,8 @@ Transform<double> randomTransform(std::mt19937& rng, double translation = 0.3) {
 }
 
 // A tree with every joint type: floating root, general-axis and axis-aligned revolutes, a prismatic, a custom joint
-// with spline, constant and linear axes, a mimic joint, a fixed joint; shared and per-body scale groups.
+// with spline, constant and linear axes, a mimic joint, a fixed joint; child placements (OpenSim's child offset
+// frames) on four of them; shared and per-body scale groups.
 Model<double> makeTestModel(unsigned seed = 7) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -47,6 +48,7 @@ Model<double> makeTestModel(unsigned seed = 7) {
   const int base = m.addBody("base", j);
   j = J::revolute(randomTransform(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)), 6);
   j.parent = base;
+  j.child_from_joint = randomTransform(rng);
   const int b1 = m.addBody("b1", j);
   Transform<double> T = randomTransform(rng);
   T.R.setIdentity();
@@ -55,6 +57,7 @@ Model<double> makeTestModel(unsigned seed = 7) {
   const int b2 = m.addBody("b2", j);
   j = J::prismatic(randomTransform(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)), 8);
   j.parent = b2;
+  j.child_from_joint.t = Eigen::Vector3d(0.05, -0.1, 0.02);  // translation only
   const int b3 = m.addBody("b3", j);
   using F = AxisFunction<double>;
   const F spline = F::naturalCubicSpline({-3.0, -1.0, 0.0, 0.5, 1.5, 3.0}, {0.02, -0.01, 0.0, 0.03, 0.05, 0.04});
@@ -68,12 +71,14 @@ Model<double> makeTestModel(unsigned seed = 7) {
       CustomAxis<double>{Eigen::Vector3d(1.0, 0.3, 0.0), 10, F::identity()}};
   j = J::custom(randomTransform(rng), rotations, translations);
   j.parent = b1;
+  j.child_from_joint = randomTransform(rng);
   const int b4 = m.addBody("b4", j);
   j = J::revolute(randomTransform(rng), Eigen::Vector3d::UnitX(), 7, F::linear(-0.7, 0.2));
   j.parent = b4;
   const int b5 = m.addBody("b5", j);
   j = J::fixed(randomTransform(rng));
   j.parent = b5;
+  j.child_from_joint = randomTransform(rng);  // OpenSim child offset frames: rotation and translation
   const int b6 = m.addBody("b6", j);
   m.setScaleGroup("g_base", {base});
   m.setScaleGroup("g_shared", {b1, b2});
@@ -159,6 +164,46 @@ TEST(AxisFunction, SimmSplineReproducesCubicsAndParabolas) {
   EXPECT_NEAR(parabola.evaluate(0.5), 0.25, 1e-14);
 }
 
+TEST(AxisFunction, PolynomialPiecewiseLinearAndCompositions) {
+  using F = AxisFunction<double>;
+  // 2 q^3 - q + 0.5 (highest order first, as OpenSim's PolynomialFunction): value and slope by hand.
+  const F p = F::polynomial({2.0, 0.0, -1.0, 0.5});
+  double d = 0;
+  EXPECT_NEAR(p.evaluate(0.7, &d), 2 * 0.343 - 0.7 + 0.5, 1e-15);
+  EXPECT_NEAR(d, 6 * 0.49 - 1.0, 1e-15);
+  // Straight segments, extended with the end segments' slopes (OpenSim's PiecewiseLinearFunction).
+  const F pl = F::piecewiseLinear({0.0, 1.0, 3.0}, {1.0, 3.0, 2.0});
+  EXPECT_NEAR(pl.evaluate(0.5, &d), 2.0, 1e-15);
+  EXPECT_NEAR(d, 2.0, 1e-15);
+  EXPECT_NEAR(pl.evaluate(2.0, &d), 2.5, 1e-15);
+  EXPECT_NEAR(d, -0.5, 1e-15);
+  EXPECT_NEAR(pl.evaluate(-1.0), -1.0, 1e-15);
+  EXPECT_NEAR(pl.evaluate(5.0), 1.0, 1e-15);
+  EXPECT_THROW(F::piecewiseLinear({0.0, 0.0}, {1.0, 2.0}), Error);
+  EXPECT_THROW(F::polynomial({}), Error);
+  // affine, ofLinear and compose against direct evaluation, for every kind, inside and outside the knots.
+  const F spline = F::simmSpline({-1.0, 0.0, 0.5, 2.0, 3.0}, {0.1, 0.0, 0.2, -0.1, 0.3});
+  const F natural = F::naturalCubicSpline({-1.0, 0.0, 0.5, 2.0}, {0.1, 0.0, 0.2, -0.1});
+  const F inner = F::linear(-0.8, 0.3);
+  for (const F& f : {p, pl, spline, natural, F::constant(0.4), F::linear(1.5, -0.2)}) {
+    const F scaled = f.affine(1.7, -0.05);
+    const F of_linear = f.ofLinear(-0.8, 0.3);
+    const F composed_outer = F::compose(F::linear(1.7, -0.05), f);
+    const F composed_inner = F::compose(f, inner);
+    for (double q = -3.0; q <= 4.0; q += 0.37) {
+      EXPECT_NEAR(scaled.evaluate(q), 1.7 * f.evaluate(q) - 0.05, 1e-13);
+      EXPECT_NEAR(of_linear.evaluate(q), f.evaluate(-0.8 * q + 0.3), 1e-12) << F::kindName(f.kind);
+      EXPECT_NEAR(composed_outer.evaluate(q), 1.7 * f.evaluate(q) - 0.05, 1e-13);
+      EXPECT_NEAR(composed_inner.evaluate(q), f.evaluate(inner.evaluate(q)), 1e-12);
+      double d1 = 0, d2 = 0;
+      of_linear.evaluate(q, &d1);
+      f.evaluate(-0.8 * q + 0.3, &d2);
+      EXPECT_NEAR(d1, -0.8 * d2, 1e-12);
+    }
+  }
+  EXPECT_THROW(F::compose(spline, p), Error);  // two curves: not one of the kinds
+}
+
 TEST(ForwardKinematics, TwoLinkArmKnownGeometryAndScaling) {
   Model<double> m;
   m.addCoordinate({"shoulder", 0.0, -3.0, 3.0, false, true});
@@ -219,6 +264,53 @@ TEST(ForwardKinematics, CustomJointMatchesHandComposition) {
   const Eigen::Matrix3d R = axisAngleRotation<double>(Eigen::Vector3d::UnitX(), q) *
                             axisAngleRotation<double>(Eigen::Vector3d::UnitZ(), 0.5 * q);
   EXPECT_LT((d.marker_positions.col(0) - (origin + R * Eigen::Vector3d(0.0, -0.4, 0.0))).norm(), 1e-15);
+}
+
+TEST(ForwardKinematics, ChildPlacementAndOpenSimScalingMatchHandComposition) {
+  // X_PB = X_PF X_FM(q) inv(X_BM), OpenSim's joint semantics, and its ScaleTool: p_PF scales with the parent's
+  // factors, p_BM with the child's, a spline translation along unit axis a by the scalar |a| . s_parent.
+  Model<double> m;
+  m.addCoordinate({"q", 0.0, -2.0, 2.0, false, true});
+  using F = AxisFunction<double>;
+  const F spline = F::simmSpline({0.0, 1.0, 2.0, 3.0}, {0.0, 0.02, 0.01, 0.05});
+  const Eigen::Vector3d a = Eigen::Vector3d(0.6, -0.8, 0.0);
+  std::array<CustomAxis<double>, 3> rot = {CustomAxis<double>{Eigen::Vector3d::UnitZ(), 0, F::identity()},
+                                           CustomAxis<double>{}, CustomAxis<double>{}};
+  std::array<CustomAxis<double>, 3> tra = {CustomAxis<double>{a, 0, spline}, CustomAxis<double>{},
+                                           CustomAxis<double>{}};
+  Transform<double> parent_from_parent;  // a fixed root body "p" at the origin
+  const int p = m.addBody("p", Joint<double>::fixed(parent_from_parent));
+  Transform<double> X_PF, X_BM;
+  X_PF.R = axisAngleRotation<double>(Eigen::Vector3d(1.0, 2.0, 0.5).normalized(), 0.7);
+  X_PF.t = Eigen::Vector3d(0.1, -0.3, 0.2);
+  X_BM.R = axisAngleRotation<double>(Eigen::Vector3d(-0.3, 0.2, 1.0).normalized(), -0.4);
+  X_BM.t = Eigen::Vector3d(0.02, 0.25, -0.05);
+  Joint<double> j = Joint<double>::custom(X_PF, rot, tra);
+  j.parent = p;
+  j.child_from_joint = X_BM;
+  const int b = m.addBody("b", j);
+  const Eigen::Vector3d o(0.05, -0.4, 0.1);
+  m.addMarker({"mk", b, o, MarkerKind::Anatomical, 1.0});
+  m.setScaleGroup("p", {p});
+  m.setScaleGroup("b", {b});
+  const double q = 1.3;
+  const Eigen::Vector3d sp(1.1, 0.9, 1.2), sb(0.8, 1.15, 1.05);
+  Eigen::VectorXd s(6);
+  s << sp, sb;
+  Data<double> d(m);
+  computeMarkers(m, d, &q, s.data());
+  const double sigma = 0.6 * sp.x() + 0.8 * sp.y();
+  const Eigen::Matrix3d R_FM = axisAngleRotation<double>(Eigen::Vector3d::UnitZ(), q);
+  const Eigen::Vector3d p_FM = a * spline.evaluate(q) * sigma;
+  const Eigen::Matrix3d R_PB = X_PF.R * R_FM * X_BM.R.transpose();
+  const Eigen::Vector3d p_PB = X_PF.t.cwiseProduct(sp) + X_PF.R * p_FM - R_PB * X_BM.t.cwiseProduct(sb);
+  EXPECT_LT((d.world_from_body[b].R - R_PB).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_LT((d.world_from_body[b].t - p_PB).norm(), 1e-15);
+  EXPECT_LT((d.marker_positions.col(0) - (p_PB + R_PB * o.cwiseProduct(sb))).norm(), 1e-15);
+  // The joint frame M sits where the child places it: world_from_body * X_BM (scaled) = world_from_joint.
+  const Eigen::Vector3d joint_origin = X_PF.t.cwiseProduct(sp) + X_PF.R * p_FM;
+  EXPECT_LT((d.world_from_body[b].t + d.world_from_body[b].R * X_BM.t.cwiseProduct(sb) - joint_origin).norm(),
+            1e-15);
 }
 
 TEST(ForwardKinematics, MarkerJacobianMatchesCentralDifferences) {

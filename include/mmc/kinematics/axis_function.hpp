@@ -1,9 +1,11 @@
-// Scalar functions of one coordinate that drive joint axes: constant, linear and natural cubic spline.
+// Scalar functions of one coordinate that drive joint axes: constant, linear, cubic splines (natural and OpenSim's
+// SimmSpline), polynomials and piecewise-linear functions: the function types of OpenSim's TransformAxis.
 #pragma once
 
 #include <mmc/core/error.hpp>
 #include <mmc/core/scalar.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -21,9 +23,13 @@ namespace mmc::kinematics {
 ///    routine SPLINE): the third derivative in the first (last) interval equals that of the cubic through the first
 ///    (last) four knots; with three knots the spline is one parabola; with two, a line.
 /// Outside [x.front(), x.back()] both are extended linearly with the end slope, as OpenSim does.
+/// Polynomial: c_0 q^n + c_1 q^(n-1) + ... + c_n (OpenSim's PolynomialFunction, coefficients highest order first).
+/// PiecewiseLinear: straight segments between the knots, extended with the first and last segment's slope
+/// (OpenSim's PiecewiseLinearFunction). OpenSim's MultiplierFunction (a scale times a function) is folded into the
+/// function by affine().
 template <typename S>
 struct AxisFunction {
-  enum class Kind { Constant, Linear, CubicSpline };
+  enum class Kind { Constant, Linear, CubicSpline, Polynomial, PiecewiseLinear };
   enum class SplineEnd { Natural, SimmSpline };
 
   Kind kind = Kind::Linear;
@@ -33,6 +39,7 @@ struct AxisFunction {
   std::vector<S> x;    ///< Spline knots (strictly increasing).
   std::vector<S> y;    ///< Spline values at the knots.
   std::vector<S> ypp;  ///< Spline second derivatives at the knots.
+  std::vector<S> c;    ///< Polynomial coefficients, highest order first.
 
   static AxisFunction identity() { return linear(S(1), S(0)); }
   static AxisFunction constant(const S& value) {
@@ -58,20 +65,119 @@ struct AxisFunction {
     return cubicSpline(std::move(knots_x), std::move(knots_y), SplineEnd::SimmSpline);
   }
 
+  /// c_0 q^n + ... + c_n (at least one coefficient, all finite).
+  static AxisFunction polynomial(std::vector<S> coefficients) {
+    using std::isfinite;
+    const char* where = "AxisFunction::polynomial";
+    check(!coefficients.empty(), where, "expected at least one coefficient");
+    for (std::size_t i = 0; i < coefficients.size(); ++i)
+      check(isfinite(toDouble(coefficients[i])), where, "coefficient ", i, " is not finite");
+    AxisFunction f;
+    f.kind = Kind::Polynomial;
+    f.slope = S(0);
+    f.offset = S(0);
+    f.c = std::move(coefficients);
+    return f;
+  }
+  /// Straight segments through (x_i, y_i); at least two knots, x strictly increasing, all finite.
+  static AxisFunction piecewiseLinear(std::vector<S> knots_x, std::vector<S> knots_y) {
+    checkKnots(knots_x, knots_y, "AxisFunction::piecewiseLinear");
+    AxisFunction f;
+    f.kind = Kind::PiecewiseLinear;
+    f.slope = S(0);
+    f.offset = S(0);
+    f.x = std::move(knots_x);
+    f.y = std::move(knots_y);
+    return f;
+  }
+
+  /// a f(q) + b, the same kind of function (OpenSim's MultiplierFunction is affine(scale, 0)).
+  AxisFunction affine(const S& a, const S& b) const {
+    AxisFunction f = *this;
+    switch (kind) {
+      case Kind::Constant: f.offset = a * offset + b; break;
+      case Kind::Linear: f.slope = a * slope; f.offset = a * offset + b; break;
+      case Kind::Polynomial:
+        for (S& v : f.c) v = a * v;
+        f.c.back() += b;
+        break;
+      case Kind::CubicSpline:
+        for (S& v : f.ypp) v = a * v;
+        for (S& v : f.y) v = a * v + b;
+        break;
+      case Kind::PiecewiseLinear:
+        for (S& v : f.y) v = a * v + b;
+        break;
+    }
+    return f;
+  }
+
+  /// f(alpha q + beta) as one function of q (alpha != 0). Splines are rebuilt on the mapped knots: both end
+  /// conditions are invariant under an affine change of the variable, so the result is the same function.
+  AxisFunction ofLinear(const S& alpha, const S& beta) const {
+    check(toDouble(alpha) != 0.0, "AxisFunction::ofLinear", "the inner slope is 0 (a constant argument)");
+    switch (kind) {
+      case Kind::Constant: return *this;
+      case Kind::Linear: return linear(slope * alpha, slope * beta + offset);
+      case Kind::Polynomial: {
+        // Horner in the ring of polynomials: p = (((c0) (alpha q + beta) + c1) (alpha q + beta) + ...).
+        std::vector<S> p = {c.front()};  // highest order first
+        for (std::size_t i = 1; i < c.size(); ++i) {
+          std::vector<S> next(p.size() + 1, S(0));
+          for (std::size_t k = 0; k < p.size(); ++k) {
+            next[k] += alpha * p[k];
+            next[k + 1] += beta * p[k];
+          }
+          next.back() += c[i];
+          p = std::move(next);
+        }
+        return polynomial(std::move(p));
+      }
+      case Kind::CubicSpline:
+      case Kind::PiecewiseLinear:
+      default: {
+        std::vector<S> nx, ny;
+        for (std::size_t i = 0; i < x.size(); ++i) {
+          nx.push_back((x[i] - beta) / alpha);
+          ny.push_back(y[i]);
+        }
+        if (toDouble(alpha) < 0.0) {
+          std::reverse(nx.begin(), nx.end());
+          std::reverse(ny.begin(), ny.end());
+        }
+        return kind == Kind::CubicSpline ? cubicSpline(std::move(nx), std::move(ny), end)
+                                         : piecewiseLinear(std::move(nx), std::move(ny));
+      }
+    }
+  }
+
+  /// outer(inner(q)) as one function, where one of the two is linear (or outer is constant): what a coordinate
+  /// coupler (dependent = inner(independent)) makes of an axis driven by the dependent coordinate. Otherwise an
+  /// mmc::Error (the composition of two curves is not one of these kinds).
+  static AxisFunction compose(const AxisFunction& outer, const AxisFunction& inner) {
+    if (outer.kind == Kind::Constant) return outer;
+    if (outer.kind == Kind::Linear) return inner.affine(outer.slope, outer.offset);
+    if (inner.kind == Kind::Linear) return outer.ofLinear(inner.slope, inner.offset);
+    throw Error("AxisFunction::compose", str("cannot compose two non-linear functions (", kindName(outer.kind),
+                                             " of ", kindName(inner.kind), ")"));
+  }
+
+  static const char* kindName(Kind k) {
+    switch (k) {
+      case Kind::Constant: return "constant";
+      case Kind::Linear: return "linear";
+      case Kind::CubicSpline: return "cubic spline";
+      case Kind::Polynomial: return "polynomial";
+      case Kind::PiecewiseLinear: return "piecewise linear";
+    }
+    return "?";
+  }
+
   /// The second derivatives M_i solve the C2 continuity equations
   ///   h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (D_i - D_{i-1}),  D_i = (y_{i+1} - y_i) / h_i,
   /// closed by the end condition, with the Thomas algorithm (no pivoting, as FMM's SPLINE).
   static AxisFunction cubicSpline(std::vector<S> knots_x, std::vector<S> knots_y, SplineEnd end) {
-    using std::isfinite;
-    const char* where = "AxisFunction::cubicSpline";
-    check(knots_x.size() == knots_y.size(), where, "x has ", knots_x.size(), " knots but y has ", knots_y.size());
-    check(knots_x.size() >= 2, where, "expected at least 2 knots, got ", knots_x.size());
-    for (std::size_t i = 0; i < knots_x.size(); ++i) {
-      check(isfinite(toDouble(knots_x[i])) && isfinite(toDouble(knots_y[i])), where, "knot ", i, " is not finite");
-      if (i > 0)
-        check(toDouble(knots_x[i]) > toDouble(knots_x[i - 1]), where, "knots must be strictly increasing (knot ", i,
-              ")");
-    }
+    checkKnots(knots_x, knots_y, "AxisFunction::cubicSpline");
     AxisFunction f;
     f.kind = Kind::CubicSpline;
     f.end = end;
@@ -127,6 +233,17 @@ struct AxisFunction {
       case Kind::Linear:
         if (derivative) *derivative = T(slope);
         return T(slope) * q + T(offset);
+      case Kind::Polynomial: {
+        T value = T(c[0]), slope_value = T(0);
+        for (std::size_t i = 1; i < c.size(); ++i) {
+          slope_value = slope_value * q + value;
+          value = value * q + T(c[i]);
+        }
+        if (derivative) *derivative = slope_value;
+        return value;
+      }
+      case Kind::PiecewiseLinear:
+        return evaluatePiecewiseLinear(q, derivative);
       case Kind::CubicSpline:
       default:
         return evaluateSpline(q, derivative);
@@ -143,10 +260,49 @@ struct AxisFunction {
     for (const S& v : x) f.x.push_back(T(v));
     for (const S& v : y) f.y.push_back(T(v));
     for (const S& v : ypp) f.ypp.push_back(T(v));
+    for (const S& v : c) f.c.push_back(T(v));
     return f;
   }
 
  private:
+  static void checkKnots(const std::vector<S>& knots_x, const std::vector<S>& knots_y, const char* where) {
+    using std::isfinite;
+    check(knots_x.size() == knots_y.size(), where, "x has ", knots_x.size(), " knots but y has ", knots_y.size());
+    check(knots_x.size() >= 2, where, "expected at least 2 knots, got ", knots_x.size());
+    for (std::size_t i = 0; i < knots_x.size(); ++i) {
+      check(isfinite(toDouble(knots_x[i])) && isfinite(toDouble(knots_y[i])), where, "knot ", i, " is not finite");
+      if (i > 0)
+        check(toDouble(knots_x[i]) > toDouble(knots_x[i - 1]), where, "knots must be strictly increasing (knot ", i,
+              ")");
+    }
+  }
+
+  template <typename T>
+  T evaluatePiecewiseLinear(const T& q, T* derivative) const {
+    const std::size_t n = x.size();
+    if (n < 2 || y.size() != n) {  // not built by piecewiseLinear(): no silent number
+      if (derivative) *derivative = T(std::numeric_limits<double>::quiet_NaN());
+      return T(std::numeric_limits<double>::quiet_NaN());
+    }
+    const double qd = toDouble(q);
+    std::size_t lo = 0;
+    if (qd >= toDouble(x[n - 1])) {
+      lo = n - 2;
+    } else if (qd > toDouble(x[0])) {
+      std::size_t hi = n - 1;
+      while (hi - lo > 1) {
+        const std::size_t mid = (lo + hi) / 2;
+        if (toDouble(x[mid]) > qd)
+          hi = mid;
+        else
+          lo = mid;
+      }
+    }
+    const T segment_slope = T(y[lo + 1] - y[lo]) / T(x[lo + 1] - x[lo]);
+    if (derivative) *derivative = segment_slope;
+    return T(y[lo]) + segment_slope * (q - T(x[lo]));
+  }
+
   static S thirdDividedDifference(const std::vector<S>& x, const std::vector<S>& y, std::size_t i) {
     S d1[3], d2[2];
     for (int k = 0; k < 3; ++k) d1[k] = (y[i + k + 1] - y[i + k]) / (x[i + k + 1] - x[i + k]);

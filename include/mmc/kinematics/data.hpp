@@ -20,6 +20,7 @@ struct Data {
         world_from_body(model.numBodies()),
         body_scale(model.numBodies(), Vec3<S>::Ones()),
         joint_geometric_offset(model.numBodies(), Vec3<S>::Zero()),
+        joint_translation_scale(model.numBodies(), Mat3<S>::Zero()),
         joint_value(model.numBodies(), S(0)),
         revolute_angle(model.numRevoluteJoints(), S(0)),
         joint_sin(model.numRevoluteJoints(), S(0)),
@@ -49,9 +50,12 @@ struct Data {
 
   std::vector<Transform<S>> world_from_body;  ///< pose of each body frame in the world (Z-up)
   std::vector<Vec3<S>> body_scale;            ///< per-body scale factors used by the last evaluation
-  /// Per joint, the part of its origin's translation in the parent frame that scales with the parent body
-  /// (placement translation plus geometric custom translations), before scaling: d(origin)/d(s_parent) = diag().
+  /// Per joint, its placement translation in the parent frame before scaling: d(origin)/d(s_parent) = diag() from
+  /// the placement.
   std::vector<Vec3<S>> joint_geometric_offset;
+  /// Per custom joint with a scaled parent, d(origin in the parent frame)/d(s_parent) of its scaled translations,
+  /// sum_k R_PF a_k f_k(q) |a_k|^T (3 x 3; see Joint). Zero for other joints.
+  std::vector<Mat3<S>> joint_translation_scale;
   /// Per joint, the value of a revolute or prismatic joint (rad or m); 0 for other joints.
   std::vector<S> joint_value;
   /// Per revolute joint (FkStep::trig_index), its angle and their sines and cosines, computed in one batch.

@@ -52,9 +52,38 @@ inline void multiplyByAxisRotation(const Mat3<S>& M, int k, const S& c, const S&
     multiplyByAxisRotationFixed<2>(M, c, s, out);
 }
 
+/// The scalar factor |a| . s of a scaled custom translation along unit axis a (OpenSim's SpatialTransform::scale).
 template <typename S>
-inline bool isGeometric(const CustomAxis<S>& a) {
-  return a.coordinate < 0 || a.function.kind != AxisFunction<S>::Kind::Linear;
+inline S translationScale(const Vec3<S>& a, const Vec3<S>& s) {
+  using std::abs;
+  return abs(a.x()) * s.x() + abs(a.y()) * s.y() + abs(a.z()) * s.z();
+}
+
+/// Child placement: world_from_child = world_from_joint * inverse(child_from_joint) with the child offset scaled by
+/// the child's factors: R_child = R_joint R_MB, t_child = t_joint - R_child (s_child .* p_BM). In place.
+template <typename S>
+inline void placeChild(const FkStep<S>& f, const Vec3<S>& child_scale, Transform<S>& pose) {
+  if (!f.child_rotation_identity) {
+    const Mat3<S> world_from_joint = pose.R;
+    multiply3(world_from_joint, f.joint_from_child_R, pose.R);
+  }
+  if (!f.child_translation_zero) {
+    const Vec3<S> offset = f.child_offset.cwiseProduct(child_scale);
+    Vec3<S> rotated;
+    const Vec3<S> zero = Vec3<S>::Zero();
+    multiplyAdd3(pose.R, offset, zero, rotated);
+    pose.t -= rotated;
+  }
+}
+
+/// The joint frame's pose in the world from the child's (the inverse of placeChild).
+template <typename S>
+inline Transform<S> worldFromJoint(const Joint<S>& joint, const Transform<S>& child_pose, const Vec3<S>& child_scale) {
+  if (!joint.child_placed) return child_pose;
+  Transform<S> out;
+  out.R = child_pose.R * joint.child_from_joint.R;
+  out.t = child_pose.t + child_pose.R * joint.child_from_joint.t.cwiseProduct(child_scale);
+  return out;
 }
 
 }  // namespace detail
@@ -124,6 +153,7 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
     }
     if (f.zero_translation) {  // revolute or fixed joint at the parent's origin
       out.t = world_from_parent.t;
+      if (f.child_placed) detail::placeChild(f, data.body_scale[b], out);
       continue;
     }
     // Joint origin in the parent frame (scaled placement).
@@ -138,16 +168,20 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         break;
       case FkStep<S>::kGeneral: {
         const Joint<S>& joint = model.joint(b);
-        Vec3<S> free_part = Vec3<S>::Zero(), geometric_part = Vec3<S>::Zero();
+        Vec3<S> translation = Vec3<S>::Zero();
+        Mat3<S> scale_jacobian = Mat3<S>::Zero();  // d(translation)/d(s_parent), joint frame
         for (const auto& a : joint.translations) {
           const S d = a.function.evaluate(a.coordinate >= 0 ? q[a.coordinate] : S(0));
-          (detail::isGeometric(a) ? geometric_part : free_part) += a.axis * d;
+          if (f.parent_scaled && a.scales()) {
+            const Vec3<S> along = a.axis * d;
+            translation += along * detail::translationScale(a.axis, data.body_scale[f.parent]);
+            scale_jacobian += along * a.axis.cwiseAbs().transpose();
+          } else {
+            translation += a.axis * d;
+          }
         }
-        const Vec3<S> geometric_in_parent = f.R * geometric_part;
-        data.joint_geometric_offset[b] += geometric_in_parent;
-        origin += f.parent_scaled ? Vec3<S>(geometric_in_parent.cwiseProduct(data.body_scale[f.parent]))
-                                  : geometric_in_parent;
-        origin.noalias() += f.R * free_part;
+        if (f.parent_scaled) data.joint_translation_scale[b] = f.R * scale_jacobian;
+        origin.noalias() += f.R * translation;
         Mat3<S> R = world_from_parent.R * f.R;
         for (const auto& a : joint.rotations) {
           if (a.coordinate < 0 && a.function.kind == AxisFunction<S>::Kind::Constant && a.function.offset == S(0))
@@ -162,6 +196,7 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         break;
     }
     detail::multiplyAdd3(world_from_parent.R, origin, world_from_parent.t, out.t);
+    if (f.child_placed) detail::placeChild(f, data.body_scale[b], out);
   }
 }
 
@@ -219,11 +254,12 @@ void computeDofColumns(const Model<S>& model, Data<S>& data, const S* q) {
     const int first = model.firstDof(b), count = model.numJointDofs(b);
     if (count == 0) continue;
     const Joint<S>& joint = model.joint(b);
-    const Transform<S>& pose = data.world_from_body[b];
+    // The joint frame's pose (the child's unless the child frame is offset from it).
+    const Transform<S> pose = detail::worldFromJoint(joint, data.world_from_body[b], data.body_scale[b]);
     if (joint.type == JointType::Revolute || joint.type == JointType::Prismatic) {
       S derivative;
       joint.motion_function.evaluate(q[joint.coordinate], &derivative);
-      // The axis is fixed in the child frame (a rotation leaves its own axis unchanged).
+      // The axis is fixed in the moved joint frame (a rotation leaves its own axis unchanged).
       const Vec3<S> axis_in_world = pose.R * (joint.axis * derivative);
       if (joint.type == JointType::Revolute) {
         data.dof_angular[first] = axis_in_world;
@@ -252,7 +288,7 @@ void computeDofColumns(const Model<S>& model, Data<S>& data, const S* q) {
       S derivative;
       a.function.evaluate(q[a.coordinate], &derivative);
       Vec3<S> direction = joint.parent_from_joint.R * a.axis;
-      if (scaled && detail::isGeometric(a)) direction = direction.cwiseProduct(data.body_scale[joint.parent]);
+      if (scaled && a.scales()) direction *= detail::translationScale(a.axis, data.body_scale[joint.parent]);
       data.dof_linear[dofOf(a.coordinate)] += world_from_parent.R * (direction * derivative);
     }
     Mat3<S> R = world_from_joint;
@@ -339,8 +375,9 @@ Mat3<S> markerOffsetJacobian(const Model<S>& model, const Data<S>& data, int mar
 
 /// d(marker m)/d(group scales), 3 x (3 numScaleGroups) in the layout of forwardKinematics' `group_scales`, after
 /// forwardKinematics (and the same offsets as computeMarkerPositions: `offsets` may be null for the model's).
-/// A body's scale moves its markers (R_b diag(offset)) and the origins of its child joints on the path
-/// (R_parent diag(joint_geometric_offset)), carrying everything below them along.
+/// A body's scale moves its markers (R_b diag(offset)), the origins of its child joints on the path
+/// (R_parent (diag(joint_geometric_offset) + joint_translation_scale)) and, where the body's frame is offset from
+/// its joint frame, its own origin (-R_b diag(p_BM)); each carries everything below it along.
 template <typename S>
 void markerScaleJacobian(const Model<S>& model, const Data<S>& data, int marker,
                          Eigen::Matrix<S, 3, Eigen::Dynamic>& J, const S* offsets = nullptr) {
@@ -351,13 +388,22 @@ void markerScaleJacobian(const Model<S>& model, const Data<S>& data, int marker,
       offsets ? Vec3<S>(offsets[3 * marker], offsets[3 * marker + 1], offsets[3 * marker + 2]) : mk.offset;
   int g = model.scaleGroup(mk.body);
   if (g >= 0) J.template middleCols<3>(3 * g) += data.world_from_body[mk.body].R * offset.asDiagonal();
+  const std::vector<FkStep<S>>& steps = model.fkSteps();
   for (int b = mk.body; b >= 0; b = model.joint(b).parent) {
+    const FkStep<S>& f = steps[b];
+    if (f.child_placed && !f.child_translation_zero && (g = model.scaleGroup(b)) >= 0)
+      J.template middleCols<3>(3 * g) -= data.world_from_body[b].R * f.child_offset.asDiagonal();
     const int parent = model.joint(b).parent;
     if (parent < 0) break;
     g = model.scaleGroup(parent);
     if (g < 0) continue;
-    J.template middleCols<3>(3 * g) +=
-        data.world_from_body[parent].R * data.joint_geometric_offset[b].asDiagonal();
+    if (f.kind == FkStep<S>::kGeneral)
+      J.template middleCols<3>(3 * g) +=
+          data.world_from_body[parent].R *
+          (Mat3<S>(data.joint_geometric_offset[b].asDiagonal()) + data.joint_translation_scale[b]);
+    else
+      J.template middleCols<3>(3 * g) +=
+          data.world_from_body[parent].R * data.joint_geometric_offset[b].asDiagonal();
   }
 }
 

@@ -38,24 +38,36 @@ struct CustomAxis {
   Vec3<S> axis = Vec3<S>::UnitX();
   int coordinate = -1;
   AxisFunction<S> function = AxisFunction<S>::constant(S(0));
+  /// A translation that never scales although its function is not the identity (an OpenSim axis whose own function
+  /// was LinearFunction(1, 0) of a coordinate that a coupler later expressed through another one).
+  bool never_scaled = false;
+
+  /// Whether a translation along this axis scales with the parent body: every function except the identity of a
+  /// coordinate, which is a degree of freedom (OpenSim's SpatialTransform::scale).
+  bool scales() const { return !never_scaled && (coordinate < 0 || !function.isIdentity()); }
 
   template <typename T>
   CustomAxis<T> cast() const {
-    return {axis.template cast<T>(), coordinate, function.template cast<T>()};
+    return {axis.template cast<T>(), coordinate, function.template cast<T>(), never_scaled};
   }
 };
 
 /// A joint connects body i (its child, same index) to its parent body. The child frame is
-///   parent_from_child = parent_from_joint * motion(q),
-/// where parent_from_joint is the joint's placement in the parent body and motion(q) is
+///   parent_from_child = parent_from_joint * motion(q) * inverse(child_from_joint),
+/// where parent_from_joint is the joint's placement in the parent body (OpenSim's parent offset frame X_PF),
+/// child_from_joint its placement in the child body (OpenSim's child offset frame X_BM; the identity for URDF, whose
+/// child frame is the joint frame) and motion(q) is
 ///   fixed: identity; revolute: rotation about `axis` by motion_function(q[coordinate]);
 ///   prismatic: translation along `axis` by motion_function(q[coordinate]);
 ///   custom / floating: [R1 R2 R3, p] with R_k = rotation about rotations[k].axis by its function (body-fixed,
 ///   successive, as OpenSim's CustomJoint) and p = sum_k translations[k].function * translations[k].axis
 ///   (in the joint frame), i.e. translate first, then rotate.
-/// Scaling: the parent body's scale s (per axis of the parent body frame) scales the placement translation and the
-/// custom translations whose function is a constant or a spline (geometry, e.g. the knee's spline translations);
-/// translations that are linear in a coordinate (pelvis_tx, prismatic joints) are coordinates and are not scaled.
+/// Scaling, as OpenSim's ScaleTool: the parent body's scale s_p (per axis of the parent body frame) scales the
+/// placement translation component-wise (OffsetFrame::scale); the child body's scale s_c scales the child
+/// placement's translation component-wise in the child frame; a custom translation whose function is not the
+/// identity of a coordinate (a constant, a spline, a polynomial of the knee angle: geometry) is multiplied by the
+/// scalar |axis| . s_p (SpatialTransform::scale: the absolute axis components dotted with the parent's factors);
+/// identity translations (pelvis_tx) are coordinates and prismatic joints are not scaled.
 /// A mimic joint (URDF) is a revolute or prismatic joint whose motion_function is linear in another coordinate.
 template <typename S>
 struct Joint {
@@ -63,6 +75,7 @@ struct Joint {
   JointType type = JointType::Fixed;
   int parent = -1;  ///< parent body index, -1 for the world
   Transform<S> parent_from_joint;
+  Transform<S> child_from_joint;  ///< identity unless the child frame is offset from the joint frame (OpenSim)
   Vec3<S> axis = Vec3<S>::UnitZ();  ///< revolute / prismatic axis (unit, joint frame)
   int coordinate = -1;              ///< revolute / prismatic: the driving coordinate
   AxisFunction<S> motion_function = AxisFunction<S>::identity();
@@ -72,6 +85,7 @@ struct Joint {
   // Derived, for fast paths.
   int axis_index = -1;                     ///< 0, 1, 2 when `axis` is +X, +Y, +Z; -1 otherwise
   bool placement_rotation_identity = false;
+  bool child_placed = false;  ///< child_from_joint is not the identity
   /// Revolute about a general axis: parent_from_joint.R * Rot(axis, angle) = R + sin(angle) RK + (1 - cos) RKK
   /// (Rodrigues' formula with K = [axis]x), precomputed so that a joint costs two scaled matrix sums.
   Mat3<S> placement_times_K = Mat3<S>::Zero();
@@ -129,6 +143,7 @@ struct Joint {
     j.type = type;
     j.parent = parent;
     j.parent_from_joint = parent_from_joint.template cast<T>();
+    j.child_from_joint = child_from_joint.template cast<T>();
     j.axis = axis.template cast<T>();
     j.coordinate = coordinate;
     j.motion_function = motion_function.template cast<T>();
@@ -138,6 +153,7 @@ struct Joint {
     }
     j.axis_index = axis_index;
     j.placement_rotation_identity = placement_rotation_identity;
+    j.child_placed = child_placed;
     j.placement_times_K = placement_times_K.template cast<T>();
     j.placement_times_KK = placement_times_KK.template cast<T>();
     return j;
@@ -153,10 +169,11 @@ struct Coordinate {
   S upper = S(INFINITY);
   bool locked = false;
   bool rotational = true;
+  bool clamped = false;  ///< OpenSim's <clamped>: the range is a hard bound (URDF limits: see the loader)
 
   template <typename T>
   Coordinate<T> cast() const {
-    return {name, T(default_value), T(lower), T(upper), locked, rotational};
+    return {name, T(default_value), T(lower), T(upper), locked, rotational, clamped};
   }
 };
 
@@ -214,9 +231,14 @@ struct FkStep {
   bool zero_translation = false;  ///< fixed or revolute with a placement without translation: child origin = parent's
   bool rotation_identity = false; ///< fixed or prismatic with a placement without rotation
   int trig_index = -1;            ///< revolute: index into Data::joint_sin / joint_cos
+  bool child_placed = false;      ///< the child frame is offset from the joint frame (Joint::child_from_joint)
+  bool child_rotation_identity = true;
+  bool child_translation_zero = true;
   S slope = S(1), offset = S(0);
   Mat3<S> R = Mat3<S>::Identity();
   Vec3<S> t = Vec3<S>::Zero();
+  Mat3<S> joint_from_child_R = Mat3<S>::Identity();  ///< R_MB = child_from_joint.R^T
+  Vec3<S> child_offset = Vec3<S>::Zero();            ///< p_BM = child_from_joint.t (child frame, unscaled)
   Vec3<S> axis_vector = Vec3<S>::UnitZ();
   Mat3<S> RK = Mat3<S>::Zero(), RKK = Mat3<S>::Zero();
 
@@ -232,6 +254,11 @@ struct FkStep {
     f.zero_translation = zero_translation;
     f.rotation_identity = rotation_identity;
     f.trig_index = trig_index;
+    f.child_placed = child_placed;
+    f.child_rotation_identity = child_rotation_identity;
+    f.child_translation_zero = child_translation_zero;
+    f.joint_from_child_R = joint_from_child_R.template cast<T>();
+    f.child_offset = child_offset.template cast<T>();
     f.slope = T(slope);
     f.offset = T(offset);
     f.R = R.template cast<T>();
@@ -373,20 +400,22 @@ class Model {
           coordinates_[a.coordinate].rotational = false;
       }
     }
-    for (int r = 0; r < 3; ++r) {
-      check(isFiniteValue(joint.parent_from_joint.t[r]), where, "joint '", joint.name,
-            "': the placement translation is not finite");
-      for (int c = 0; c < 3; ++c)
-        check(isFiniteValue(joint.parent_from_joint.R(r, c)), where, "joint '", joint.name,
-              "': the placement rotation is not finite");
-    }
-    const double orthonormality =
-        toDouble((joint.parent_from_joint.R.transpose() * joint.parent_from_joint.R - Mat3<S>::Identity())
-                     .cwiseAbs()
-                     .maxCoeff());
-    check(orthonormality < 1e-6 && toDouble(joint.parent_from_joint.R.determinant()) > 0, where, "joint '",
-          joint.name, "': the placement rotation is not a rotation (max |R'R - I| = ", orthonormality, ")");
+    auto checkTransform = [&](const Transform<S>& T, const char* which) {
+      for (int r = 0; r < 3; ++r) {
+        check(isFiniteValue(T.t[r]), where, "joint '", joint.name, "': the ", which, " translation is not finite");
+        for (int c = 0; c < 3; ++c)
+          check(isFiniteValue(T.R(r, c)), where, "joint '", joint.name, "': the ", which, " rotation is not finite");
+      }
+      const double orthonormality =
+          toDouble((T.R.transpose() * T.R - Mat3<S>::Identity()).cwiseAbs().maxCoeff());
+      check(orthonormality < 1e-6 && toDouble(T.R.determinant()) > 0, where, "joint '", joint.name, "': the ",
+            which, " rotation is not a rotation (max |R'R - I| = ", orthonormality, ")");
+    };
+    checkTransform(joint.parent_from_joint, "placement");
+    checkTransform(joint.child_from_joint, "child placement");
     joint.placement_rotation_identity = joint.parent_from_joint.R == Mat3<S>::Identity();
+    joint.child_placed =
+        !(joint.child_from_joint.R == Mat3<S>::Identity()) || !(joint.child_from_joint.t == Vec3<S>::Zero());
     if (joint.type == JointType::Revolute) {
       Mat3<S> K;
       K << S(0), -joint.axis.z(), joint.axis.y(), joint.axis.z(), S(0), -joint.axis.x(), -joint.axis.y(),
@@ -585,6 +614,11 @@ class Model {
       f.rotation_identity = (f.kind == FkStep<S>::kFixed || f.kind == FkStep<S>::kPrismatic) &&
                             j.parent_from_joint.R == Mat3<S>::Identity();
       if (j.type == JointType::Revolute) f.trig_index = num_revolute_++;
+      f.child_placed = j.child_placed;
+      f.child_rotation_identity = j.child_from_joint.R == Mat3<S>::Identity();
+      f.child_translation_zero = j.child_from_joint.t == Vec3<S>::Zero();
+      f.joint_from_child_R = j.child_from_joint.R.transpose();
+      f.child_offset = j.child_from_joint.t;
       fk_steps_.push_back(f);
     }
     std::vector<int> depth(numBodies(), 0);

@@ -26,6 +26,7 @@ set(MMC_CORE_TEST_SOURCES
   synth/test_gait.cpp
   synth/test_detector.cpp
   fit/test_fit.cpp
+  fit/test_opensim_ik.cpp
 )
 if(MMC_BUILD_TOOLS)
   list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp tools/test_reconstruct_tool.cpp tools/test_fit_tool.cpp)

@@ -5,6 +5,7 @@
 
 #include <mmc/fit/subject_fit.hpp>
 #include <mmc/io/atomic_file.hpp>
+#include <mmc/io/ik_setup.hpp>
 #include <mmc/io/json.hpp>
 #include <mmc/io/load_model.hpp>
 #include <mmc/io/mot.hpp>
@@ -26,15 +27,23 @@ namespace fs = std::filesystem;
 /// The options `mmc fit` and `mmc ik` share.
 struct FitCommandLine {
   std::string model = "rajagopal_neck/rajagopal_neck.urdf", markers = "rajagopal_neck/markers_movi87.toml";
-  std::string out, axes = "world", solver = "dense_schur";
+  std::string out, axes = "world", solver = "dense_schur", setup;
   std::vector<std::string> trials;
   fit::FitOptions options;
   bool no_limits = false;
 
   void add(CLI::App& app) {
-    app.add_option("--model", model, "the model (URDF or sidecar; a path, or relative to the models folder)")
+    app.add_option("--model", model,
+                   "the model (URDF, sidecar or OpenSim .osim; a path, or relative to the models folder)")
         ->capture_default_str();
-    app.add_option("--markers", markers, "the model's marker set, named as the .trc's points")->capture_default_str();
+    markers_option = app.add_option("--markers", markers,
+                                    "the model's marker set, named as the .trc's points (an .osim: its own markers "
+                                    "unless given)")
+                         ->capture_default_str();
+    app.add_option("--setup", setup,
+                   "an OpenSim IK set-up or IK tasks file (.xml): its marker weights (markers without an applied "
+                   "task get weight 0) and coordinate tasks")
+        ->check(CLI::ExistingFile);
     app.add_option("--out,-o", out, "output folder (created when missing)")->required();
     app.add_option("trials", trials, "the trials' 3D marker trajectories (.trc)")->required()->check(CLI::ExistingFile);
     app.add_option("--axes", axes, "axes of the .trc files: world (Z up, as mmc writes) or opensim (Y up)")
@@ -54,6 +63,25 @@ struct FitCommandLine {
   }
 
   std::string resolve(const std::string& path) const { return fs::exists(path) ? path : findModelFile(path); }
+
+  /// The model with its marker set (an .osim keeps its own markers unless --markers is given) and the IK set-up's
+  /// marker weights and coordinate tasks applied (the tasks go into options.ik.tasks). Warnings go to `err`.
+  kinematics::Model<double> loadModel(std::ostream& err) {
+    const std::string model_path = resolve(model);
+    const bool own_markers = fs::path(model_path).extension() == ".osim" && markers_option->count() == 0;
+    kinematics::Model<double> m = io::loadModel(model_path, own_markers ? std::string() : resolve(markers));
+    if (!setup.empty()) {
+      const io::IkSetup ik_setup = io::readIkSetup(setup);
+      for (const std::string& name : io::applyIkMarkerWeights(m, ik_setup))
+        err << "warning: " << setup << ": marker task '" << name << "' has no marker in the model\n";
+      for (const io::CoordinateTask& t : io::coordinateTasks(m, ik_setup))
+        options.ik.tasks.push_back({t.coordinate, t.value, t.value, t.weight});
+    }
+    return m;
+  }
+
+ private:
+  CLI::Option* markers_option = nullptr;
 };
 
 std::string stem(const std::string& path) { return fs::path(path).stem().string(); }
@@ -155,8 +183,8 @@ int runFit(int argc, char** argv, std::ostream& out, std::ostream& err) {
                                : cl.solver == "sparse_normal_cholesky" ? ceres::SPARSE_NORMAL_CHOLESKY
                                : cl.solver == "iterative_schur"        ? ceres::ITERATIVE_SCHUR
                                                                        : ceres::DENSE_SCHUR;
-    const std::string model_path = cl.resolve(cl.model), markers_path = cl.resolve(cl.markers);
-    const kinematics::Model<double> model = io::loadModel(model_path, markers_path);
+    const std::string model_path = cl.resolve(cl.model);
+    const kinematics::Model<double> model = cl.loadModel(err);
     const std::vector<MarkerTrajectories> trials = readTrials(cl);
     std::vector<std::string> names;
     for (const auto& t : cl.trials) names.push_back(stem(t));
@@ -213,7 +241,7 @@ int runIk(int argc, char** argv, std::ostream& out, std::ostream& err) {
   }
   return reportErrors("mmc ik", err, [&] {
     cl.options.ik.soft_limits = !cl.no_limits;
-    const kinematics::Model<double> model = io::loadModel(cl.resolve(cl.model), cl.resolve(cl.markers));
+    const kinematics::Model<double> model = cl.loadModel(err);
     Eigen::Matrix3Xd scales = Eigen::Matrix3Xd::Ones(3, model.numScaleGroups());
     Eigen::Matrix3Xd offsets = model.markerOffsets();
     std::vector<std::string> groups, marker_names;

@@ -468,3 +468,51 @@ TEST(Osim, BadInputIsOneErrorNamingTheFileAndElement) {
   }
   EXPECT_THROW(mmc::io::readOsim((dir.path() / "none.osim").string()), mmc::Error);
 }
+
+TEST(Osim, ScaledExportReimportsAsTheFittedModel) {
+  // A "fitted subject" (random scales per body, markers moved by up to 1 cm) written as a scaled .osim and read
+  // back: with unit scales it is the fitted model, body frames and markers at random poses to 1e-9 m. Two models:
+  // the Moco walking model (PolynomialFunction and MultiplierFunction knee translations, Weld joints) and the seed
+  // (SimmSpline knee translations wrapped into new MultiplierFunctions, a 3-DOF neck).
+  mmc::test::TemporaryFolder dir("mmc_osim_export");
+  const std::vector<std::string> sources = {
+      kData + "opensim-rajagopal-walk/OpenSim/Examples/Moco/example3DWalking/subject_walk_scaled.osim", kSeed};
+  for (const std::string& source : sources) {
+    SCOPED_TRACE(source);
+    const mmc::io::OsimModel fitted = mmc::io::readOsim(source);
+    const Model<double>& model = fitted.model;
+    std::vector<std::string> groups, markers;
+    for (int g = 0; g < model.numScaleGroups(); ++g) groups.push_back(model.scaleGroupName(g));
+    for (int m = 0; m < model.numMarkers(); ++m) markers.push_back(model.marker(m).name);
+    mmc::Subject subject(groups, markers);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> scale(0.85, 1.15), move(-0.01, 0.01);
+    for (int i = 0; i < subject.group_scales.size(); ++i) subject.group_scales.data()[i] = scale(rng);
+    for (int m = 0; m < model.numMarkers(); ++m)
+      subject.marker_offsets.col(m) = model.marker(m).offset + Eigen::Vector3d(move(rng), move(rng), move(rng));
+    const std::string out = (dir.path() / "scaled.osim").string();
+    mmc::io::writeScaledOsim(source, model, subject, out);
+    const mmc::io::OsimModel back = mmc::io::readOsim(out);
+    ASSERT_EQ(back.model.numBodies(), model.numBodies());
+    ASSERT_EQ(back.model.numMarkers(), model.numMarkers());
+    ASSERT_EQ(back.model.numCoordinates(), model.numCoordinates());
+    Data<double> df(model), db(back.model);
+    double worst = 0.0;
+    for (int trial = 0; trial < 10; ++trial) {
+      const Eigen::VectorXd q = randomPose(model, rng);
+      mmc::kinematics::computeMarkers(model, df, q.data(), subject.group_scales.data(), subject.marker_offsets.data());
+      mmc::kinematics::computeMarkers(back.model, db, q);  // coordinates in the same order (same file order)
+      for (int b = 0; b < model.numBodies(); ++b) {
+        const int b2 = back.model.findBody(model.bodyName(b));
+        ASSERT_GE(b2, 0);
+        worst = std::max(worst, (df.world_from_body[b].t - db.world_from_body[b2].t).norm());
+        worst = std::max(worst, (df.world_from_body[b].R - db.world_from_body[b2].R).cwiseAbs().maxCoeff());
+      }
+      for (int m = 0; m < model.numMarkers(); ++m)
+        worst = std::max(worst, (df.marker_positions.col(m) -
+                                 db.marker_positions.col(back.model.findMarker(model.marker(m).name)))
+                                    .norm());
+    }
+    EXPECT_LT(worst, 1e-9);
+  }
+}

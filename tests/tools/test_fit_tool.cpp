@@ -95,5 +95,37 @@ TEST(FitTool, RefusesATrialWithoutTheModelsMarkers) {
   EXPECT_FALSE(fs::exists(tmp.path() / "out" / "subject.toml"));
 }
 
+TEST(FitTool, IkRunsOnAnOsimModelWithItsIkSetup) {
+  // OpenSim's Rajagopal walking trial through the tool: the .osim's own markers, the set-up's weights, Y-up mm .trc.
+  const std::string dir =
+      std::string(MMC_SOURCE_DIR) + "/../shared/data/opensim-rajagopal-walk/OpenSim/Examples/Moco/example3DWalking/";
+  mmc::test::TemporaryFolder tmp("mmc_ik_osim");
+  const auto r = run(runIk, {"mmc ik", "--model", dir + "subject_walk_scaled.osim", "--setup", dir + "ik_tasks_walk.xml",
+                             "--axes", "opensim", "--out", tmp.path().string(), dir + "markers_walk.trc"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("238 of 238 frames solved"), std::string::npos) << r.out;
+  const auto mot = io::readMot(tmp.path() / "markers_walk.mot");
+  ASSERT_EQ(mot.motion.frames, 238);
+  EXPECT_TRUE(mot.in_degrees);
+  // Frame 45 is t = 0.45 s, the first row of OpenSim's coordinates.sto (radians): knee within a few degrees.
+  const auto sto = io::readMot(dir + "coordinates.sto");
+  const int k = mot.motion.find("knee_angle_r"), ks = sto.motion.find("knee_angle_r");
+  ASSERT_GE(k, 0);
+  ASSERT_GE(ks, 0);
+  EXPECT_NEAR(mot.motion.at(45, k), sto.motion.at(0, ks), 5.0 * M_PI / 180.0);
+  EXPECT_GT(mot.motion.at(45, k), 0.2);  // a flexed knee (0.38 rad in the .sto), not a default pose
+  // A set-up naming a coordinate the model does not have: one error naming the set-up file and its line.
+  const std::string bad = mmc::test::writeFile(tmp.path() / "bad_setup.xml",
+                                               "<OpenSimDocument Version=\"40000\"><IKTaskSet><objects>\n"
+                                               "<IKCoordinateTask name=\"no_such\"><apply>true</apply><weight>1</weight>"
+                                               "</IKCoordinateTask></objects></IKTaskSet></OpenSimDocument>\n")
+                              .string();
+  const auto b = run(runIk, {"mmc ik", "--model", dir + "subject_walk_scaled.osim", "--setup", bad, "--axes", "opensim",
+                             "--out", (tmp.path() / "bad").string(), dir + "markers_walk.trc"});
+  EXPECT_EQ(b.code, 1);
+  EXPECT_NE(b.err.find(bad + ": line 2"), std::string::npos) << b.err;
+  EXPECT_NE(b.err.find("no_such"), std::string::npos) << b.err;
+}
+
 }  // namespace
 }  // namespace mmc::tools

@@ -168,7 +168,22 @@ class IkSolver {
       q = outward;
     }
     result.iterations = iterations;
+    wrapRootAngles(q);
     return result;
+  }
+
+  /// Brings the root's rotational coordinates (which no limit term holds) to within pi of the middle of their range
+  /// (of 0 when unbounded): the same pose, but not pelvis_rotation = 720 degrees after a restart at another heading.
+  void wrapRootAngles(Eigen::VectorXd& q) const {
+    const double two_pi = 6.283185307179586;
+    for (int c : root_coordinates_) {
+      const auto& coordinate = model_->coordinate(c);
+      if (!coordinate.rotational || coordinate.locked) continue;
+      const double center = std::isfinite(coordinate.lower) && std::isfinite(coordinate.upper)
+                                ? 0.5 * (coordinate.lower + coordinate.upper)
+                                : 0.0;
+      q[c] -= two_pi * std::floor((q[c] - center + 0.5 * two_pi) / two_pi);
+    }
   }
 
   /// Tracking: a warm start from `q`, and a cold solve as well when the warm one ends above restart_rms_m; in

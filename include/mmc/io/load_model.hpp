@@ -1,7 +1,9 @@
-// loadModel(): a kinematics::Model from a URDF or a model sidecar, with an optional marker set.
+// loadModel(): a kinematics::Model from a URDF, a model sidecar or an OpenSim .osim file, with an optional marker
+// set.
 #pragma once
 
 #include <mmc/io/model_files.hpp>
+#include <mmc/io/osim.hpp>
 #include <mmc/io/urdf.hpp>
 
 #include <filesystem>
@@ -18,12 +20,18 @@ inline std::string modelSidecarPath(const std::string& path) {
   return fs::exists(sidecar) ? sidecar.string() : std::string();
 }
 
-/// Loads `path`, either a model sidecar (.toml, naming its URDF) or a URDF. For a URDF, a sidecar with the same
-/// stem beside it (rajagopal_neck.urdf -> rajagopal_neck.toml) is applied when present (modelSidecarPath()).
+/// Loads `path`: an OpenSim model (.osim, readOsim(): Z-up, its own markers, one scale group per body), a model
+/// sidecar (.toml, naming its URDF) or a URDF. For a URDF, a sidecar with the same stem beside it
+/// (rajagopal_neck.urdf -> rajagopal_neck.toml) is applied when present (modelSidecarPath()).
 /// `marker_set_path`, when not empty, replaces the markers. Throws mmc::Error naming the file and element on bad
 /// input.
 inline kinematics::Model<double> loadModel(const std::string& path, const std::string& marker_set_path = "") {
   namespace fs = std::filesystem;
+  if (fs::path(path).extension() == ".osim") {
+    kinematics::Model<double> model = readOsim(path).model;
+    if (!marker_set_path.empty()) applyMarkerSet(model, readMarkerSet(marker_set_path), marker_set_path);
+    return model;
+  }
   const std::string config_path = modelSidecarPath(path);
   const bool path_is_sidecar = !config_path.empty() && config_path == path;
   ModelConfig config;

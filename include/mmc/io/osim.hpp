@@ -1,14 +1,18 @@
 // OpenSim .osim models (4.x and 3.x) read into a kinematics::Model: bodies, offset frames, joints, coordinates,
 // coordinate couplers and markers. Only the kinematics: forces, muscles, geometry and controllers are listed as
-// ignored, by kind and count, never dropped silently.
+// ignored, by kind and count, never dropped silently. A fitted subject is written back as a scaled .osim
+// (writeScaledOsim), the way OpenSim's ScaleTool scales a model.
 #pragma once
 
 #include <mmc/core/error.hpp>
+#include <mmc/core/subject.hpp>
+#include <mmc/io/atomic_file.hpp>
 #include <mmc/kinematics/model.hpp>
 
 #include <tinyxml2.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
@@ -675,6 +679,180 @@ inline OsimModel readOsim(const std::string& path, const OsimReadOptions& option
   if (wraps) result.ignored.push_back(str("bodies: ", wraps, " wrap objects"));
   if (geometry) result.ignored.push_back(str("bodies: ", geometry, " attached geometries"));
   return result;
+}
+
+namespace detail::osim {
+
+inline std::string formatNumbers(const std::vector<double>& v) {
+  std::string out;
+  char buffer[40];
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    std::snprintf(buffer, sizeof(buffer), "%.17g", v[i]);
+    if (i) out += ' ';
+    out += buffer;
+  }
+  return out;
+}
+
+inline void setNumbers(tinyxml2::XMLElement* e, const std::vector<double>& v) { e->SetText(formatNumbers(v).c_str()); }
+
+inline void scaleVector(const Context& cx, tinyxml2::XMLElement* e, const Vec3& s, const std::string& what) {
+  if (!e) return;
+  const std::vector<double> v = numbers(cx, e, 3, what);
+  setNumbers(e, {v[0] * s.x(), v[1] * s.y(), v[2] * s.z()});
+}
+
+}  // namespace detail::osim
+
+/// Writes `source` (an OpenSim 4 .osim, the file `model` was read from) to `out` scaled and with the markers placed
+/// as `subject` (scales and marker offsets of `model`'s scale groups and markers, e.g. from fit::fitSubject) says,
+/// the way OpenSim's ScaleTool scales a model: every offset frame's translation by the factors of the body it is
+/// attached to, every custom-joint translation that is not the identity of a coordinate wrapped in (or folded into)
+/// a MultiplierFunction of |axis| . parent factors, mass centres and attached meshes' scale_factors by their body's
+/// factors; each marker's location = its fitted offset scaled by its body's factors, on its body. Masses and
+/// inertias are left as they are (ScaleTool's mass scaling needs a target mass). Re-reading `out` gives the fitted
+/// model with unit scales (checked by the tests to 1e-9 m). Written to a temporary file, then renamed.
+inline void writeScaledOsim(const std::string& source, const kinematics::Model<double>& model, const Subject& subject,
+                            const std::string& out) {
+  using namespace detail::osim;
+  using tinyxml2::XMLElement;
+  Context cx{source};
+  subject.validate();
+  tinyxml2::XMLDocument doc;
+  check(doc.LoadFile(source.c_str()) == tinyxml2::XML_SUCCESS, source, "cannot read the file as XML (line ",
+        doc.ErrorLineNum(), ")");
+  XMLElement* document = doc.FirstChildElement("OpenSimDocument");
+  XMLElement* model_element = document ? document->FirstChildElement("Model") : nullptr;
+  check(model_element != nullptr, source, "expected <OpenSimDocument><Model>");
+  check(document->IntAttribute("Version", 0) >= 40000 && model_element->FirstChildElement("JointSet"), source,
+        "writing a scaled model needs an OpenSim 4 file (Version 40000 or later)");
+  auto scaleOf = [&](const std::string& body) -> Vec3 {
+    const int b = model.findBody(body);
+    if (b < 0) return Vec3::Ones();
+    const int g = model.scaleGroup(b);
+    if (g < 0) return Vec3::Ones();
+    const int sg = subject.findScaleGroup(model.scaleGroupName(g));
+    check(sg >= 0, out, "the subject has no scale group '", model.scaleGroupName(g), "'");
+    return subject.group_scales.col(sg);
+  };
+  auto leaf = [](std::string p) {
+    const auto slash = p.find_last_of('/');
+    return slash == std::string::npos ? p : p.substr(slash + 1);
+  };
+  // The body an offset frame hangs from: follow socket_parent through the joint's own frames.
+  auto baseBody = [&](const XMLElement* frames, std::string frame_path) {
+    for (int depth = 0; depth < 32; ++depth) {
+      const std::string name = leaf(frame_path);
+      const XMLElement* next = nullptr;
+      if (frames)
+        for (const XMLElement* f = frames->FirstChildElement(); f; f = f->NextSiblingElement())
+          if (detail::osim::name(f) == name) next = f;
+      if (!next) return name;
+      frame_path = text(next, "socket_parent");
+    }
+    throw Error(source, "offset frames nested more than 32 deep");
+  };
+  // Bodies: mass centres, meshes and offset frames on them.
+  XMLElement* bodies = model_element->FirstChildElement("BodySet")->FirstChildElement("objects");
+  std::function<void(XMLElement*, const Vec3&, const std::string&)> scaleMeshes = [&](XMLElement* e, const Vec3& s,
+                                                                                       const std::string& body) {
+    for (XMLElement* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      if (std::string(c->Name()) == "Mesh") scaleVector(cx, c->FirstChildElement("scale_factors"), s, "body '" + body + "' mesh");
+      scaleMeshes(c, s, body);
+    }
+  };
+  for (XMLElement* b = bodies ? bodies->FirstChildElement("Body") : nullptr; b; b = b->NextSiblingElement("Body")) {
+    const std::string n = name(b);
+    const Vec3 s = scaleOf(n);
+    scaleVector(cx, b->FirstChildElement("mass_center"), s, "body '" + n + "' mass_center");
+    scaleMeshes(b, s, n);
+    if (XMLElement* comps = b->FirstChildElement("components"))
+      for (XMLElement* f = comps->FirstChildElement("PhysicalOffsetFrame"); f;
+           f = f->NextSiblingElement("PhysicalOffsetFrame")) {
+        const std::string base = text(f, "socket_parent").empty() ? n : leaf(text(f, "socket_parent"));
+        scaleVector(cx, f->FirstChildElement("translation"), base == ".." ? s : scaleOf(base == "" ? n : base),
+                    "frame '" + name(f) + "' translation");
+      }
+  }
+  // Joints: offset frames by their base body's factors; custom translations by the parent's.
+  XMLElement* joints = model_element->FirstChildElement("JointSet")->FirstChildElement("objects");
+  for (XMLElement* j = joints ? joints->FirstChildElement() : nullptr; j; j = j->NextSiblingElement()) {
+    XMLElement* frames = j->FirstChildElement("frames");
+    if (frames)
+      for (XMLElement* f = frames->FirstChildElement("PhysicalOffsetFrame"); f;
+           f = f->NextSiblingElement("PhysicalOffsetFrame"))
+        scaleVector(cx, f->FirstChildElement("translation"), scaleOf(baseBody(frames, text(f, "socket_parent"))),
+                    "frame '" + name(f) + "' translation");
+    XMLElement* st = j->FirstChildElement("SpatialTransform");
+    if (!st) continue;
+    const Vec3 s = scaleOf(baseBody(frames, text(j, "socket_parent_frame")));
+    if (s == Vec3::Ones()) continue;
+    int index = 0;
+    for (XMLElement* ta = st->FirstChildElement("TransformAxis"); ta; ta = ta->NextSiblingElement("TransformAxis"), ++index) {
+      if (index < 3) continue;
+      XMLElement* fe = const_cast<XMLElement*>(functionElement(ta, {"coordinates", "axis"}));
+      if (!fe) continue;
+      const std::string tag = fe->Name();
+      if (tag == "LinearFunction") {
+        const XMLElement* c = fe->FirstChildElement("coordinates");
+        const std::vector<double> k = c ? numbers(cx, c, 2, "joint '" + name(j) + "'") : std::vector<double>{1.0, 0.0};
+        if (k[0] == 1.0 && k[1] == 0.0) continue;  // a degree of freedom
+      }
+      const std::vector<double> a = numbers(cx, ta->FirstChildElement("axis"), 3, "joint '" + name(j) + "' axis");
+      Vec3 axis(a[0], a[1], a[2]);
+      axis.normalize();
+      const double factor = std::abs(axis.x()) * s.x() + std::abs(axis.y()) * s.y() + std::abs(axis.z()) * s.z();
+      if (tag == "MultiplierFunction") {
+        XMLElement* scale = fe->FirstChildElement("scale");
+        const double old = scale ? numbers(cx, scale, 1, "joint '" + name(j) + "' MultiplierFunction")[0] : 1.0;
+        if (!scale) scale = fe->InsertNewChildElement("scale");
+        setNumbers(scale, {old * factor});
+        continue;
+      }
+      XMLElement* wrapper = doc.NewElement("MultiplierFunction");
+      wrapper->SetAttribute("name", "function");
+      XMLElement* inner = wrapper->InsertNewChildElement("function");
+      ta->InsertAfterChild(fe, wrapper);
+      inner->InsertEndChild(fe);  // moves the original function inside
+      setNumbers(wrapper->InsertNewChildElement("scale"), {factor});
+    }
+  }
+  // Markers: the fitted offsets, scaled, on their bodies.
+  std::set<std::string> written;
+  XMLElement* marker_set = model_element->FirstChildElement("MarkerSet");
+  if (!marker_set) marker_set = model_element->InsertNewChildElement("MarkerSet");
+  XMLElement* markers = marker_set->FirstChildElement("objects");
+  if (!markers) markers = marker_set->InsertNewChildElement("objects");
+  auto place = [&](XMLElement* mk, int m) {
+    const int body = model.marker(m).body;
+    const int sm = subject.findMarker(model.marker(m).name);
+    const Vec3 offset = sm >= 0 ? Vec3(subject.marker_offsets.col(sm)) : model.marker(m).offset;
+    const Vec3 location = offset.cwiseProduct(scaleOf(model.bodyName(body)));
+    XMLElement* parent = mk->FirstChildElement("socket_parent_frame");
+    if (!parent) parent = mk->InsertNewChildElement("socket_parent_frame");
+    parent->SetText(("/bodyset/" + model.bodyName(body)).c_str());
+    XMLElement* loc = mk->FirstChildElement("location");
+    if (!loc) loc = mk->InsertNewChildElement("location");
+    setNumbers(loc, {location.x(), location.y(), location.z()});
+  };
+  for (XMLElement* mk = markers->FirstChildElement("Marker"); mk; mk = mk->NextSiblingElement("Marker")) {
+    const int m = model.findMarker(name(mk));
+    if (m < 0) continue;
+    place(mk, m);
+    written.insert(name(mk));
+  }
+  for (int m = 0; m < model.numMarkers(); ++m) {
+    if (written.count(model.marker(m).name)) continue;
+    XMLElement* mk = markers->InsertNewChildElement("Marker");
+    mk->SetAttribute("name", model.marker(m).name.c_str());
+    place(mk, m);
+    mk->InsertNewChildElement("fixed")->SetText(model.marker(m).kind == kinematics::MarkerKind::Anatomical ? "true"
+                                                                                                           : "false");
+  }
+  model_element->SetAttribute("name", (name(model_element) + "_scaled_by_mmc").c_str());
+  tinyxml2::XMLPrinter printer;
+  doc.Print(&printer);
+  writeFileAtomically(out, std::string(printer.CStr()));
 }
 
 }  // namespace mmc::io

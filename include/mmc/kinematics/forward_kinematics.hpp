@@ -52,6 +52,14 @@ inline void multiplyByAxisRotation(const Mat3<S>& M, int k, const S& c, const S&
     multiplyByAxisRotationFixed<2>(M, c, s, out);
 }
 
+/// 0, 1 or 2 when the unit axis is +X, +Y or +Z exactly; -1 otherwise.
+template <typename S>
+inline int alignedAxis(const Vec3<S>& a) {
+  for (int k = 0; k < 3; ++k)
+    if (a == Vec3<S>::Unit(k)) return k;
+  return -1;
+}
+
 /// The scalar factor |a| . s of a scaled custom translation along unit axis a (OpenSim's SpatialTransform::scale).
 template <typename S>
 inline S translationScale(const Vec3<S>& a, const Vec3<S>& s) {
@@ -187,7 +195,15 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
           if (a.coordinate < 0 && a.function.kind == AxisFunction<S>::Kind::Constant && a.function.offset == S(0))
             continue;
           const S angle = a.function.evaluate(a.coordinate >= 0 ? q[a.coordinate] : S(0));
-          R = R * axisAngleRotation<S>(a.axis, angle);
+          const int k = detail::alignedAxis(a.axis);
+          if (k >= 0) {  // OpenSim's axes are mostly +X, +Y or +Z: two columns change
+            using std::cos;
+            using std::sin;
+            const Mat3<S> before = R;
+            detail::multiplyByAxisRotation<S>(before, k, cos(angle), sin(angle), R);
+          } else {
+            R = R * axisAngleRotation<S>(a.axis, angle);
+          }
         }
         out.R = R;
         break;
@@ -254,8 +270,14 @@ void computeDofColumns(const Model<S>& model, Data<S>& data, const S* q) {
     const int first = model.firstDof(b), count = model.numJointDofs(b);
     if (count == 0) continue;
     const Joint<S>& joint = model.joint(b);
-    // The joint frame's pose (the child's unless the child frame is offset from it).
-    const Transform<S> pose = detail::worldFromJoint(joint, data.world_from_body[b], data.body_scale[b]);
+    // The joint frame's pose (the child's unless the child frame is offset from it; no copy then).
+    Transform<S> placed;
+    const Transform<S>* joint_pose = &data.world_from_body[b];
+    if (joint.child_placed) {
+      placed = detail::worldFromJoint(joint, data.world_from_body[b], data.body_scale[b]);
+      joint_pose = &placed;
+    }
+    const Transform<S>& pose = *joint_pose;
     if (joint.type == JointType::Revolute || joint.type == JointType::Prismatic) {
       S derivative;
       joint.motion_function.evaluate(q[joint.coordinate], &derivative);

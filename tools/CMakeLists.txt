@@ -11,6 +11,7 @@ add_library(mmc_tool_commands STATIC
   fit.cpp
   synth.cpp
   eval.cpp
+  convert.cpp
 )
 target_include_directories(mmc_tool_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mmc_tool_commands PUBLIC mmc::mmc mmc::urdf mmc::toml mmc::json mmc::opencv mmc::ceres PRIVATE CLI11::CLI11)

@@ -51,6 +51,13 @@ int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// --out FILE.trc`: 3D trajectories fitted over the whole trial.
 int runReconstruct(int argc, char** argv, std::ostream& out, std::ostream& err);
 
+/// `mmc convert INPUT [options]`: another tool's file to the files mmc and OpenSim read; the input's extension
+/// chooses the conversion (one function per kind below; an unknown kind exits 2).
+int runConvert(int argc, char** argv, std::ostream& out, std::ostream& err);
+/// `mmc convert FILE.c3d --out FILE.trc [--forces FILE.mot] [--force-point centre|cop] [--units mm|m]
+/// [--axes world|opensim]`: the markers (metres in memory, written in mm by default) and the force platforms.
+int convertC3d(int argc, char** argv, std::ostream& out, std::ostream& err);
+
 /// `relative` (e.g. "keypoints/body25b.toml") under $MMC_MODELS_DIR, ./models, the install location or the source
 /// tree's models/, the first that exists; otherwise an mmc::Error listing where it looked.
 std::string findModelFile(const std::string& relative);
@@ -93,6 +100,7 @@ inline const std::vector<Command>& commands() {
        runSynth},
       {"eval", "score a reconstruction (GC, marker error, limits, noise, truth, walkway): 'mmc eval --truth DIR ...'",
        runEval},
+      {"convert", "other tools' files: a C3D file's markers -> .trc and force platforms -> .mot", runConvert},
       {"capture", "record GigE Vision cameras (Aravis): 'mmc capture --camera IP ... --out DIR'", runCapture},
   };
   return table;

@@ -21,6 +21,8 @@
 
 #include <mmc/core/error.hpp>
 #include <mmc/core/types.hpp>
+#include <mmc/io/mot.hpp>
+#include <mmc/io/trc.hpp>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -453,8 +455,9 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
     return static_cast<std::size_t>(v < 0 ? v + 65536.0 : v);
   };
 
-  // Frames: the header's 16-bit first and last frame; TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD (two 16-bit
-  // words each, low word first) hold the 32-bit numbers when a trial has more than 65535 frames.
+  // Frames: the header's 16-bit first and last frame; when the last is 65535 (saturated: more frames than a word
+  // holds), TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD (two 16-bit words each, low word first) hold the 32-bit
+  // frame numbers, as Vicon and ezc3d write them.
   check(first_frame >= 1, where, "byte 6: first frame 0 (expected frame numbers from 1)");
   check(last_frame + 1 >= first_frame, where, "byte 8: the last frame ", last_frame, " is before the first frame ",
         first_frame, " (byte 6)");
@@ -462,7 +465,7 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
   std::uint64_t first = first_frame;
   const C3dParameter* start_field = param("TRIAL", "ACTUAL_START_FIELD");
   const C3dParameter* end_field = param("TRIAL", "ACTUAL_END_FIELD");
-  if (start_field != nullptr && end_field != nullptr && start_field->numbers.size() >= 2 &&
+  if (last_frame == 0xFFFF && start_field != nullptr && end_field != nullptr && start_field->numbers.size() >= 2 &&
       end_field->numbers.size() >= 2 && start_field->type == 2 && end_field->type == 2) {
     auto field = [](const C3dParameter& p) {
       const auto word = [](double v) { return static_cast<std::uint64_t>(static_cast<std::uint16_t>(static_cast<std::int16_t>(v))); };
@@ -471,10 +474,8 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
     const std::uint64_t s = field(*start_field), e = field(*end_field);
     check(e + 1 >= s, where, c3dAt(*end_field), ": the last frame ", e, " is before the first frame ", s,
           " (TRIAL:ACTUAL_START_FIELD)");
-    if (e + 1 - s > frames) {  // the header's 16-bit frame numbers overflowed
-      frames = e + 1 - s;
-      first = s;
-    }
+    frames = e + 1 - s;
+    first = s;
   }
   check(first <= static_cast<std::uint64_t>(std::numeric_limits<int>::max()), where, "first frame ", first,
         " is beyond an int");
@@ -838,6 +839,73 @@ inline C3dFile readC3d(const std::filesystem::path& path) {
   in.read(contents.data(), size);
   check(!in.fail() && in.gcount() == size, where, "cannot read the file");
   return parseC3d(contents, where);
+}
+
+/// Which point a forces table gives each platform's wrench at (OpenSim's C3DFileAdapter::ForceLocation).
+enum class C3dForcePoint {
+  /// p = the centre of the plate's working surface, m = the moment about it (OriginOfForcePlate; OpenSim's
+  /// std_walking2_grfs.sto)
+  kPlateCentre,
+  /// p = the centre of pressure, m = the free moment about it (CenterOfPressure; std_cop_walking2_grfs.sto)
+  kCentreOfPressure,
+};
+
+/// Options of forcePlatformTable() and writeForcesMot().
+struct C3dForcesOptions {
+  C3dForcePoint point = C3dForcePoint::kPlateCentre;
+  /// Lengths in millimetres (moments in N mm), as writeTrc() and as OpenSim's C3DFileAdapter writes walking2.c3d
+  /// (whose POINT:UNITS is mm); or metres (N m), what an OpenSim model in metres needs for its external loads.
+  TrcUnits units = TrcUnits::kMillimetres;
+  TrcAxes axes = TrcAxes::kWorld;  ///< the lab frame as it is, or rotated to OpenSim's Y up as writeTrc() does
+};
+
+/// The force platforms' wrenches as a Storage table in the layout OpenSim's C3DFileAdapter and STOFileAdapter give
+/// (std_walking2_grfs.sto): `time` (analog sample / analog rate, from 0), then for each platform k (1-based, in the
+/// file's order) the columns fk_1 fk_2 fk_3 (force on the plate, N), pk_1 pk_2 pk_3 (the point, m or mm), mk_1 mk_2
+/// mk_3 (the moment about it, N m or N mm), in the lab frame (or OpenSim's Y up). Platforms whose wrench was not
+/// computed (C3dForcePlatform::not_computed) are left out; the centre of pressure is NaN where F_z = 0. Throws
+/// mmc::Error naming `where` when no platform has a wrench.
+inline StorageTable forcePlatformTable(const C3dFile& file, const C3dForcesOptions& options = {},
+                                       const std::string& where = "forces") {
+  StorageTable table;
+  table.name = where;
+  const double length = options.units == TrcUnits::kMillimetres ? 1000.0 : 1.0;
+  std::vector<const C3dForcePlatform*> used;
+  std::vector<int> numbers;
+  for (std::size_t k = 0; k < file.platforms.size(); ++k) {
+    if (!file.platforms[k].not_computed.empty()) continue;
+    used.push_back(&file.platforms[k]);
+    numbers.push_back(static_cast<int>(k) + 1);
+    for (const char* quantity : {"f", "p", "m"})
+      for (int i = 1; i <= 3; ++i) table.labels.push_back(str(quantity, k + 1, "_", i));
+  }
+  check(!used.empty(), where, "no force platform with forces (", file.platforms.size(),
+        " platforms; only types 2 and 4 with channels in N and N mm or N m are computed)");
+  const auto axes = [&](const Eigen::Vector3d& v) {
+    return options.axes == TrcAxes::kOpenSimYUp ? Eigen::Vector3d(v.x(), v.z(), -v.y()) : v;
+  };
+  const std::size_t samples = static_cast<std::size_t>(file.analog.samples);
+  table.time.reserve(samples);
+  table.values.reserve(samples * table.labels.size());
+  const bool at_cop = options.point == C3dForcePoint::kCentreOfPressure;
+  for (std::size_t s = 0; s < samples; ++s) {
+    table.time.push_back(static_cast<double>(s) / file.analog.rate);
+    for (const C3dForcePlatform* plate : used) {
+      const Eigen::Vector3d f = axes(plate->force[s]);
+      const Eigen::Vector3d p = axes(at_cop ? plate->cop[s] : plate->centre) * length;
+      const Eigen::Vector3d m = axes(at_cop ? plate->free_moment[s] : plate->moment[s]) * length;
+      for (const Eigen::Vector3d* v : {&f, &p, &m}) table.values.insert(table.values.end(), v->data(), v->data() + 3);
+    }
+  }
+  return table;
+}
+
+/// Writes forcePlatformTable(file, options) to `path` as a .mot / .sto file (writeStorage(): atomically, 10
+/// decimals, inDegrees=no; an undefined centre of pressure is written as NaN). Throws mmc::Error naming `path`.
+inline void writeForcesMot(const std::filesystem::path& path, const C3dFile& file, const C3dForcesOptions& options = {}) {
+  StorageTable table = forcePlatformTable(file, options, path.string());
+  table.name = path.filename().string();
+  writeStorage(path, table, true);
 }
 
 }  // namespace mmc::io

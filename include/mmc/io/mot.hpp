@@ -207,6 +207,67 @@ inline MotFile readMot(const std::filesystem::path& file, const MotReadOptions& 
   return result;
 }
 
+/// A table in the layout of OpenSim's Storage files (.mot / .sto), to write: a time column and named columns. The
+/// one writer of such files in mmc (joint angles: motString(); force platforms: io/c3d.hpp).
+struct StorageTable {
+  std::string name = "table";       ///< the first line of the file
+  std::vector<std::string> labels;  ///< the column labels, without `time`
+  std::vector<double> time;         ///< seconds, one per row
+  std::vector<double> values;       ///< rows x labels, row-major, as they are to be written
+  bool in_degrees = false;          ///< what the header's inDegrees says
+};
+
+/// The text of a Storage file: the name line, version=1, nRows, nColumns (time included), inDegrees=yes|no,
+/// endheader, the tab-separated labels starting with `time`, then one row per time, every number with 10 decimals.
+/// A NaN is written as "NaN" (which OpenSim reads) when `allow_nan`, otherwise it is an error, as is an infinite
+/// value, a label with a tab or line break, or sizes that disagree. Errors name "writeStorage".
+inline std::string storageString(const StorageTable& table, bool allow_nan = false) {
+  const std::size_t columns = table.labels.size();
+  check(table.values.size() == table.time.size() * columns, "writeStorage",
+        str("values do not hold rows x columns numbers (", table.values.size(), " for ", table.time.size(), " x ",
+            columns, ")"));
+  for (const std::string& label : table.labels)
+    check(!label.empty() && label.find_first_of("\t\r\n") == std::string::npos, "writeStorage",
+          str("column label '", label, "' is empty or contains a tab or line break"));
+  std::string out;
+  out.reserve((table.time.size() + 8) * (columns + 1) * 16);
+  out += table.name + "\nversion=1\nnRows=" + std::to_string(table.time.size()) + "\nnColumns=" +
+         std::to_string(columns + 1) + "\ninDegrees=" + (table.in_degrees ? "yes" : "no") + "\nendheader\ntime";
+  for (const std::string& c : table.labels) out += "\t" + c;
+  out += "\n";
+  char buffer[64];
+  for (std::size_t r = 0; r < table.time.size(); ++r) {
+    check(std::isfinite(table.time[r]), "writeStorage", str("row ", r, ": time ", table.time[r], " is not finite"));
+    std::snprintf(buffer, sizeof(buffer), "%.10f", table.time[r]);
+    out += buffer;
+    for (std::size_t c = 0; c < columns; ++c) {
+      const double v = table.values[r * columns + c];
+      if (std::isnan(v) && allow_nan) {
+        out += "\tNaN";
+        continue;
+      }
+      check(std::isfinite(v), "writeStorage",
+            str("column '", table.labels[c], "' row ", r, " is ", v, " (the file cannot hold it)"));
+      std::snprintf(buffer, sizeof(buffer), "\t%.10f", v);
+      out += buffer;
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+/// Writes storageString(table, allow_nan) to `file` atomically (a temporary file renamed over it). Throws
+/// mmc::Error naming the file.
+inline void writeStorage(const std::filesystem::path& file, const StorageTable& table, bool allow_nan = false) {
+  std::string contents;
+  try {
+    contents = storageString(table, allow_nan);
+  } catch (const Error& error) {
+    throw Error(file.string(), error.what());
+  }
+  writeFileAtomically(file, contents);
+}
+
 /// The text of a .mot file (version=1, inDegrees=yes): a `time` column (start_time + i / fps, s) and one column
 /// per coordinate, degrees for rotational ones and metres for translations; 10 decimals. `rotational` holds one flag
 /// per coordinate (the model's Coordinate::rotational). Throws mmc::Error for a NaN or infinite value (OpenSim
@@ -219,27 +280,27 @@ inline std::string motString(const Motion& motion, const std::vector<bool>& rota
   check(motion.fps > 0.0, "writeMot", str("expected a positive fps, got ", motion.fps));
   check(motion.values.size() == static_cast<std::size_t>(motion.frames) * columns, "writeMot",
         "values do not hold frames x coordinates numbers");
-  std::string out;
-  out.reserve(static_cast<std::size_t>(motion.frames + 8) * (columns + 1) * 16);
-  out += name + "\nversion=1\nnRows=" + std::to_string(motion.frames) + "\nnColumns=" + std::to_string(columns + 1) +
-         "\ninDegrees=yes\nendheader\ntime";
-  for (const std::string& c : motion.coordinate_names) out += "\t" + c;
-  out += "\n";
+  StorageTable table;
+  table.name = name;
+  table.labels = motion.coordinate_names;
+  table.in_degrees = true;
+  table.time.reserve(static_cast<std::size_t>(motion.frames));
+  table.values.reserve(motion.values.size());
   const double to_degrees = 180.0 / detail::kMotPi;
-  char buffer[64];
   for (int f = 0; f < motion.frames; ++f) {
-    std::snprintf(buffer, sizeof(buffer), "%.10f", start_time + f / motion.fps);
-    out += buffer;
+    table.time.push_back(start_time + f / motion.fps);
     for (int c = 0; c < columns; ++c) {
       const double v = motion.at(f, c);
       check(std::isfinite(v), "writeMot",
             str("coordinate '", motion.coordinate_names[c], "' frame ", f, " is ", v, " (a .mot file cannot hold it)"));
-      std::snprintf(buffer, sizeof(buffer), "\t%.10f", rotational[c] ? v * to_degrees : v);
-      out += buffer;
+      table.values.push_back(rotational[c] ? v * to_degrees : v);
     }
-    out += "\n";
   }
-  return out;
+  try {
+    return storageString(table);
+  } catch (const Error& error) {
+    throw Error("writeMot", error.what());
+  }
 }
 
 /// Writes motString(...) to `file` atomically (a temporary file renamed over it). Throws mmc::Error naming the file.

@@ -79,6 +79,16 @@ if(MMC_BUILD_TESTS)
   set_tests_properties(bench_triangulation_check PROPERTIES TIMEOUT 120)
 endif()
 
+# --- mmc_bench_io: reading outside files (C3D: OpenSim's walking2.c3d) and writing OpenSim's force files ----------
+# Its own small executable (Eigen only): the other benchmarks time solvers and pull in urdfdom, TOML, Ceres.
+add_executable(mmc_bench_io bench_io.cpp)
+target_link_libraries(mmc_bench_io PRIVATE mmc::mmc benchmark::benchmark)
+target_compile_definitions(mmc_bench_io PRIVATE MMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+mmc_benchmark_flags(mmc_bench_io)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(mmc_bench_io PRIVATE -Wall -Wextra -Wpedantic)
+endif()
+
 # --- mmc_bench_synth: generating a 10 s, 10-camera, MOVI-87 synthetic session (in memory and written) -------------
 if(TARGET mmc::urdf AND TARGET mmc::toml AND TARGET mmc::json)
   add_executable(mmc_bench_synth bench_synth.cpp)

@@ -60,3 +60,5 @@ mmc_add_fuzzer(session_toml LIBS mmc::toml DICT toml.dict)
 mmc_add_fuzzer(walkway_csv DICT csv.dict)
 mmc_add_fuzzer(timestamps_csv DICT csv.dict)
 mmc_add_fuzzer(board_views_csv DICT csv.dict)
+mmc_add_fuzzer(c3d DICT c3d.dict
+  SEEDS ${MMC_DATA}/c3d-walking/OpenSim/Tests/shared/walking2.c3d)

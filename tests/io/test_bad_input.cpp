@@ -3,6 +3,7 @@
 // wrong and what was expected. The inputs the fuzzers found (tests/fuzz) are kept at the end as regression tests.
 #include <mmc/calibration/board.hpp>
 #include <mmc/capture/session_files.hpp>
+#include <mmc/io/c3d.hpp>
 #include <mmc/io/calibration_toml.hpp>
 #include <mmc/io/load_model.hpp>
 #include <mmc/io/mot.hpp>
@@ -63,6 +64,7 @@ const std::map<std::string, std::function<void(const fs::path&)>>& readers() {
       {"walkway_csv", [](const fs::path& f) { mmc::io::readWalkwayCsv(f); }},
       {"timestamps_csv", [](const fs::path& f) { mmc::capture::readTimestampsCsv(f); }},
       {"board_views_csv", [](const fs::path& f) { mmc::calibration::readBoardViewsCsv(f); }},
+      {"c3d", [](const fs::path& f) { mmc::io::readC3d(f); }},  // its cases: C3dBadInput.* (tests/io/test_c3d.cpp)
   };
   return table;
 }

@@ -240,6 +240,8 @@ class C3dBytes {
     const std::uint32_t fraction = bits & 0x7FFFFF;
     if (exponent == 0) return negative ? std::numeric_limits<float>::quiet_NaN() : 0.0f;
     const double value = std::ldexp(0.5 + static_cast<double>(fraction) / 16777216.0, exponent - 128);
+    if (value > std::numeric_limits<float>::max())
+      return negative ? -std::numeric_limits<float>::infinity() : std::numeric_limits<float>::infinity();
     return static_cast<float>(negative ? -value : value);
   }
 
@@ -722,6 +724,7 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
           channel->numbers.size(), " channels for ", plates, " platforms of ", per_plate);
     check(file.metres_per_unit > 0.0 && !file.point_units.empty(), where,
           "force platforms need POINT:UNITS for their corners (expected mm, cm or m)");
+    std::vector<int> used_by(channels, 0);  // which platform (1-based) uses each analog channel
     for (std::size_t k = 0; k < plates; ++k) {
       C3dForcePlatform plate;
       const double type = types->numbers[k];
@@ -746,6 +749,10 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
         check(v >= 1 && v <= static_cast<double>(channels), where, c3dAt(*channel), ": platform ", k + 1, " channel ",
               c + 1, " is analog channel ", v, " (expected 1 to ", channels, ", ANALOG:USED)");
         plate.channels.push_back(static_cast<int>(v) - 1);
+        int& user = used_by[plate.channels.back()];
+        check(user == 0 || user == static_cast<int>(k) + 1, where, c3dAt(*channel), ": platform ", k + 1,
+              " channel ", c + 1, " is analog channel ", v, ", which platform ", user, " uses too");
+        user = static_cast<int>(k) + 1;
       }
       Eigen::Vector3d x_axis = plate.corners[0] - plate.corners[1];
       const Eigen::Vector3d y_guess = plate.corners[0] - plate.corners[3];

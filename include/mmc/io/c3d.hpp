@@ -368,6 +368,15 @@ inline std::vector<C3dParameter> readC3dParameters(const C3dBytes& bytes, std::s
   return parameters;
 }
 
+/// A count stored in an int16 parameter (USED): values above 32767 are stored as negative numbers.
+inline std::size_t c3dCount(const C3dParameter& p, const std::string& where) {
+  check(!p.numbers.empty(), where, c3dAt(p), ": expected a number, it has none");
+  const double v = p.numbers[0];
+  check(std::isfinite(v) && v == std::floor(v) && v > -32769.0 && v < 65536.0, where, c3dAt(p), ": ", v,
+        " is not a count");
+  return static_cast<std::size_t>(v < 0 ? v + 65536.0 : v);
+}
+
 inline double c3dMetresPerUnit(const std::string& units) {
   std::string lower;
   for (char c : units) lower.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
@@ -402,6 +411,148 @@ inline const C3dParameter* C3dFile::find(const std::string& group, const std::st
     if (detail::c3dSameName(p.group, group) && detail::c3dSameName(p.name, name)) return &p;
   return nullptr;
 }
+
+namespace detail {
+
+/// The wrench of a platform of type 2 or 4 per analog sample, from its six channels (forces x `newtons`, moments x
+/// `newton_metres` into N and N m), as C3dForcePlatform describes.
+inline void c3dPlatformWrenches(C3dForcePlatform& plate, const C3dAnalog& analog, double newtons, double newton_metres) {
+  const std::size_t channels = analog.labels.size();
+  const std::size_t n = static_cast<std::size_t>(analog.samples);
+  plate.force.resize(n);
+  plate.moment.resize(n);
+  plate.cop.resize(n);
+  plate.free_moment.resize(n);
+  const Eigen::Matrix3d& R = plate.lab_from_plate;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t s = 0; s < n; ++s) {
+    Eigen::Matrix<double, 6, 1> raw;
+    for (int i = 0; i < 6; ++i) raw[i] = analog.values[s * channels + static_cast<std::size_t>(plate.channels[i])];
+    if (plate.type == 4) raw = (plate.calibration * raw).eval();
+    const Eigen::Vector3d F = raw.head<3>() * newtons;
+    const Eigen::Vector3d M = raw.tail<3>() * newton_metres + F.cross(plate.origin);
+    plate.force[s] = R * F;
+    plate.moment[s] = R * M;
+    if (F.z() != 0.0) {
+      const Eigen::Vector3d r(-M.y() / F.z(), M.x() / F.z(), 0.0);
+      plate.cop[s] = R * r + plate.centre;
+      plate.free_moment[s] = R * (M + F.cross(r));
+    } else {
+      plate.cop[s] = plate.free_moment[s] = Eigen::Vector3d::Constant(nan);
+    }
+  }
+}
+
+/// The FORCE_PLATFORM group of `file` (its analog channels already read) into file.platforms: geometry, channels
+/// and, for types 2 and 4, the wrench per analog sample (see C3dForcePlatform).
+inline void readC3dForcePlatforms(C3dFile& file, const std::string& where) {
+  const auto param = [&](const std::string& group, const std::string& name) { return file.find(group, name); };
+  const C3dAnalog& analog = file.analog;
+  const std::size_t channels = analog.labels.size();
+  const double metres = file.metres_per_unit;
+  const C3dParameter* fp_used = param("FORCE_PLATFORM", "USED");
+  const std::size_t plates = fp_used == nullptr ? 0 : c3dCount(*fp_used, where);
+  if (plates > 0) {
+    const auto required = [&](const char* name, std::size_t per_plate) {
+      const C3dParameter* p = param("FORCE_PLATFORM", name);
+      check(p != nullptr, where, "no parameter FORCE_PLATFORM:", name, " for the ", plates,
+            " force platforms (FORCE_PLATFORM:USED)");
+      check(p->numbers.size() >= plates * per_plate, where, c3dAt(*p), ": ", p->numbers.size(), " values for ",
+            plates, " platforms (expected ", per_plate, " each)");
+      return p;
+    };
+    const C3dParameter* types = required("TYPE", 1);
+    const C3dParameter* corners = required("CORNERS", 12);
+    const C3dParameter* origins = required("ORIGIN", 3);
+    const C3dParameter* channel = param("FORCE_PLATFORM", "CHANNEL");
+    check(channel != nullptr && !channel->dimensions.empty(), where,
+          "no parameter FORCE_PLATFORM:CHANNEL (with dimensions) for the ", plates, " force platforms");
+    const std::size_t per_plate = static_cast<std::size_t>(channel->dimensions[0]);
+    check(per_plate > 0 && channel->numbers.size() >= plates * per_plate, where, c3dAt(*channel), ": ",
+          channel->numbers.size(), " channels for ", plates, " platforms of ", per_plate);
+    check(file.metres_per_unit > 0.0, where, "the force platforms' corners need a POINT:UNITS of mm, cm or m (it is '",
+          file.point_units, "')");
+    std::vector<int> used_by(channels, 0);  // which platform (1-based) uses each analog channel
+    for (std::size_t k = 0; k < plates; ++k) {
+      C3dForcePlatform plate;
+      const double type = types->numbers[k];
+      check(type == std::floor(type) && type >= 0 && type < 1000, where, c3dAt(*types), ": platform ", k + 1,
+            " type ", type, " (expected a type number such as 2)");
+      plate.type = static_cast<int>(type);
+      for (int c = 0; c < 4; ++c)
+        for (int j = 0; j < 3; ++j) {
+          const double v = corners->numbers[k * 12 + c * 3 + j];
+          check(std::isfinite(v), where, c3dAt(*corners), ": platform ", k + 1, " corner ", c + 1, " is not finite");
+          plate.corners[c][j] = v * metres;
+        }
+      for (int j = 0; j < 3; ++j) {
+        const double v = origins->numbers[k * 3 + j];
+        check(std::isfinite(v), where, c3dAt(*origins), ": platform ", k + 1, " origin is not finite");
+        plate.origin[j] = v * metres;
+      }
+      if (plate.origin.z() > 0.0) plate.origin = -plate.origin;
+      plate.centre = (plate.corners[0] + plate.corners[1] + plate.corners[2] + plate.corners[3]) / 4.0;
+      for (std::size_t c = 0; c < per_plate; ++c) {
+        const double v = channel->numbers[k * per_plate + c];
+        check(v >= 1 && v <= static_cast<double>(channels), where, c3dAt(*channel), ": platform ", k + 1, " channel ",
+              c + 1, " is analog channel ", v, " (expected 1 to ", channels, ", ANALOG:USED)");
+        plate.channels.push_back(static_cast<int>(v) - 1);
+        int& user = used_by[plate.channels.back()];
+        check(user == 0 || user == static_cast<int>(k) + 1, where, c3dAt(*channel), ": platform ", k + 1,
+              " channel ", c + 1, " is analog channel ", v, ", which platform ", user, " uses too");
+        user = static_cast<int>(k) + 1;
+      }
+      Eigen::Vector3d x_axis = plate.corners[0] - plate.corners[1];
+      const Eigen::Vector3d y_guess = plate.corners[0] - plate.corners[3];
+      Eigen::Vector3d z_axis = x_axis.cross(y_guess);
+      const bool degenerate = !(x_axis.norm() > 0.0) || !(z_axis.norm() > 0.0);
+      if (!degenerate) {
+        const Eigen::Vector3d y_axis = z_axis.cross(x_axis).normalized();
+        x_axis.normalize();
+        z_axis.normalize();
+        plate.lab_from_plate.col(0) = x_axis;
+        plate.lab_from_plate.col(1) = y_axis;
+        plate.lab_from_plate.col(2) = z_axis;
+      }
+      if (plate.type != 2 && plate.type != 4) {
+        plate.not_computed = str("type ", plate.type, " (only types 2 and 4 are computed)");
+      } else if (per_plate < 6) {
+        plate.not_computed = str("FORCE_PLATFORM:CHANNEL has ", per_plate, " channels per platform (expected 6)");
+      } else if (degenerate) {
+        plate.not_computed = "its corners do not span a plane";
+      }
+      if (plate.type == 4 && plate.not_computed.empty()) {
+        const C3dParameter* cal = param("FORCE_PLATFORM", "CAL_MATRIX");
+        if (cal == nullptr || cal->numbers.size() < (k + 1) * 36) {
+          plate.not_computed = "type 4 without a 6 x 6 FORCE_PLATFORM:CAL_MATRIX";
+        } else {
+          for (int i = 0; i < 6; ++i)
+            for (int j = 0; j < 6; ++j) plate.calibration(i, j) = cal->numbers[k * 36 + j * 6 + i];  // column-major
+          if (!plate.calibration.allFinite()) plate.not_computed = "FORCE_PLATFORM:CAL_MATRIX is not finite";
+        }
+      }
+      double newtons = 0.0, newton_metres = 0.0;
+      if (plate.not_computed.empty()) {
+        const std::string& force_units = analog.units[plate.channels[0]];
+        const std::string& moment_units = analog.units[plate.channels[3]];
+        newtons = detail::c3dNewtonsPerUnit(force_units);
+        // A moment channel without units is in N x the point units (ezc3d's rule).
+        newton_metres = moment_units.empty() ? newtons * metres : detail::c3dNewtonMetresPerUnit(moment_units);
+        for (int i = 1; i < 3; ++i)
+          if (analog.units[plate.channels[i]] != force_units) newtons = 0.0;
+        for (int i = 4; i < 6; ++i)
+          if (analog.units[plate.channels[i]] != moment_units) newton_metres = 0.0;
+        if (newtons == 0.0 || newton_metres == 0.0)
+          plate.not_computed = str("its channels are in '", force_units, "' and '", moment_units,
+                                   "' (expected N, and N mm or N m)");
+      }
+      if (plate.not_computed.empty()) c3dPlatformWrenches(plate, analog, newtons, newton_metres);
+      file.platforms.push_back(std::move(plate));
+    }
+  }
+}
+
+}  // namespace detail
 
 /// Parses the bytes of a C3D file (see the top of this header); `where` names it in errors (the file's path).
 /// Throws mmc::Error, one line naming `where` and the byte offset or the parameter, for: a file too short for its
@@ -449,13 +600,7 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
   const float header_rate = bytes.f32(20, "the header");
 
   const auto param = [&](const std::string& group, const std::string& name) { return file.find(group, name); };
-  const auto count_of = [&](const C3dParameter* p) -> std::size_t {
-    check(!p->numbers.empty(), where, c3dAt(*p), ": expected a number, it has none");
-    const double v = p->numbers[0];
-    check(std::isfinite(v) && v == std::floor(v) && v > -32769.0 && v < 65536.0, where, c3dAt(*p), ": ", v,
-          " is not a count");
-    return static_cast<std::size_t>(v < 0 ? v + 65536.0 : v);
-  };
+  const auto count_of = [&](const C3dParameter* p) { return detail::c3dCount(*p, where); };
 
   // Frames: the header's 16-bit first and last frame; when the last is 65535 (saturated: more frames than a word
   // holds), TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD (two 16-bit words each, low word first) hold the 32-bit
@@ -570,10 +715,12 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
     check(labels != nullptr, where, "no parameter POINT:LABELS for the ", points, " points");
     check(point_labels.size() == points, where, c3dAt(*labels), ": ", point_labels.size(), " labels (with LABELS2, ",
           "...) for ", points, " points (POINT:USED)");
-    const C3dParameter* units = param("POINT", "UNITS");
+  }
+  const C3dParameter* units = param("POINT", "UNITS");
+  file.point_units = units != nullptr && !units->strings.empty() ? units->strings[0] : "";
+  file.metres_per_unit = detail::c3dMetresPerUnit(file.point_units);
+  if (points > 0) {
     check(units != nullptr && !units->strings.empty(), where, "no parameter POINT:UNITS (expected mm, cm or m)");
-    file.point_units = units->strings[0];
-    file.metres_per_unit = detail::c3dMetresPerUnit(file.point_units);
     check(file.metres_per_unit > 0.0, where, c3dAt(*units), ": unknown units '", file.point_units,
           "' (expected mm, cm or m)");
   }
@@ -701,131 +848,7 @@ inline C3dFile parseC3d(const unsigned char* data, std::size_t size, const std::
     }
   }
 
-  // --- force platforms ----------------------------------------------------------------------------------------
-  const C3dParameter* fp_used = param("FORCE_PLATFORM", "USED");
-  const std::size_t plates = fp_used == nullptr ? 0 : count_of(fp_used);
-  if (plates > 0) {
-    const auto required = [&](const char* name, std::size_t per_plate) {
-      const C3dParameter* p = param("FORCE_PLATFORM", name);
-      check(p != nullptr, where, "no parameter FORCE_PLATFORM:", name, " for the ", plates,
-            " force platforms (FORCE_PLATFORM:USED)");
-      check(p->numbers.size() >= plates * per_plate, where, c3dAt(*p), ": ", p->numbers.size(), " values for ",
-            plates, " platforms (expected ", per_plate, " each)");
-      return p;
-    };
-    const C3dParameter* types = required("TYPE", 1);
-    const C3dParameter* corners = required("CORNERS", 12);
-    const C3dParameter* origins = required("ORIGIN", 3);
-    const C3dParameter* channel = param("FORCE_PLATFORM", "CHANNEL");
-    check(channel != nullptr && !channel->dimensions.empty(), where,
-          "no parameter FORCE_PLATFORM:CHANNEL (with dimensions) for the ", plates, " force platforms");
-    const std::size_t per_plate = static_cast<std::size_t>(channel->dimensions[0]);
-    check(per_plate > 0 && channel->numbers.size() >= plates * per_plate, where, c3dAt(*channel), ": ",
-          channel->numbers.size(), " channels for ", plates, " platforms of ", per_plate);
-    check(file.metres_per_unit > 0.0 && !file.point_units.empty(), where,
-          "force platforms need POINT:UNITS for their corners (expected mm, cm or m)");
-    std::vector<int> used_by(channels, 0);  // which platform (1-based) uses each analog channel
-    for (std::size_t k = 0; k < plates; ++k) {
-      C3dForcePlatform plate;
-      const double type = types->numbers[k];
-      check(type == std::floor(type) && type >= 0 && type < 1000, where, c3dAt(*types), ": platform ", k + 1,
-            " type ", type, " (expected a type number such as 2)");
-      plate.type = static_cast<int>(type);
-      for (int c = 0; c < 4; ++c)
-        for (int j = 0; j < 3; ++j) {
-          const double v = corners->numbers[k * 12 + c * 3 + j];
-          check(std::isfinite(v), where, c3dAt(*corners), ": platform ", k + 1, " corner ", c + 1, " is not finite");
-          plate.corners[c][j] = v * metres;
-        }
-      for (int j = 0; j < 3; ++j) {
-        const double v = origins->numbers[k * 3 + j];
-        check(std::isfinite(v), where, c3dAt(*origins), ": platform ", k + 1, " origin is not finite");
-        plate.origin[j] = v * metres;
-      }
-      if (plate.origin.z() > 0.0) plate.origin = -plate.origin;
-      plate.centre = (plate.corners[0] + plate.corners[1] + plate.corners[2] + plate.corners[3]) / 4.0;
-      for (std::size_t c = 0; c < per_plate; ++c) {
-        const double v = channel->numbers[k * per_plate + c];
-        check(v >= 1 && v <= static_cast<double>(channels), where, c3dAt(*channel), ": platform ", k + 1, " channel ",
-              c + 1, " is analog channel ", v, " (expected 1 to ", channels, ", ANALOG:USED)");
-        plate.channels.push_back(static_cast<int>(v) - 1);
-        int& user = used_by[plate.channels.back()];
-        check(user == 0 || user == static_cast<int>(k) + 1, where, c3dAt(*channel), ": platform ", k + 1,
-              " channel ", c + 1, " is analog channel ", v, ", which platform ", user, " uses too");
-        user = static_cast<int>(k) + 1;
-      }
-      Eigen::Vector3d x_axis = plate.corners[0] - plate.corners[1];
-      const Eigen::Vector3d y_guess = plate.corners[0] - plate.corners[3];
-      Eigen::Vector3d z_axis = x_axis.cross(y_guess);
-      const bool degenerate = !(x_axis.norm() > 0.0) || !(z_axis.norm() > 0.0);
-      if (!degenerate) {
-        const Eigen::Vector3d y_axis = z_axis.cross(x_axis).normalized();
-        x_axis.normalize();
-        z_axis.normalize();
-        plate.lab_from_plate.col(0) = x_axis;
-        plate.lab_from_plate.col(1) = y_axis;
-        plate.lab_from_plate.col(2) = z_axis;
-      }
-      if (plate.type != 2 && plate.type != 4) {
-        plate.not_computed = str("type ", plate.type, " (only types 2 and 4 are computed)");
-      } else if (per_plate < 6) {
-        plate.not_computed = str("FORCE_PLATFORM:CHANNEL has ", per_plate, " channels per platform (expected 6)");
-      } else if (degenerate) {
-        plate.not_computed = "its corners do not span a plane";
-      }
-      if (plate.type == 4 && plate.not_computed.empty()) {
-        const C3dParameter* cal = param("FORCE_PLATFORM", "CAL_MATRIX");
-        if (cal == nullptr || cal->numbers.size() < (k + 1) * 36) {
-          plate.not_computed = "type 4 without a 6 x 6 FORCE_PLATFORM:CAL_MATRIX";
-        } else {
-          for (int i = 0; i < 6; ++i)
-            for (int j = 0; j < 6; ++j) plate.calibration(i, j) = cal->numbers[k * 36 + j * 6 + i];  // column-major
-          if (!plate.calibration.allFinite()) plate.not_computed = "FORCE_PLATFORM:CAL_MATRIX is not finite";
-        }
-      }
-      double newtons = 0.0, newton_metres = 0.0;
-      if (plate.not_computed.empty()) {
-        const std::string& force_units = analog.units[plate.channels[0]];
-        const std::string& moment_units = analog.units[plate.channels[3]];
-        newtons = detail::c3dNewtonsPerUnit(force_units);
-        // A moment channel without units is in N x the point units (ezc3d's rule).
-        newton_metres = moment_units.empty() ? newtons * metres : detail::c3dNewtonMetresPerUnit(moment_units);
-        for (int i = 1; i < 3; ++i)
-          if (analog.units[plate.channels[i]] != force_units) newtons = 0.0;
-        for (int i = 4; i < 6; ++i)
-          if (analog.units[plate.channels[i]] != moment_units) newton_metres = 0.0;
-        if (newtons == 0.0 || newton_metres == 0.0)
-          plate.not_computed = str("its channels are in '", force_units, "' and '", moment_units,
-                                   "' (expected N, and N mm or N m)");
-      }
-      if (plate.not_computed.empty()) {
-        const std::size_t n = static_cast<std::size_t>(analog.samples);
-        plate.force.resize(n);
-        plate.moment.resize(n);
-        plate.cop.resize(n);
-        plate.free_moment.resize(n);
-        const Eigen::Matrix3d& R = plate.lab_from_plate;
-        const double nan = std::numeric_limits<double>::quiet_NaN();
-        for (std::size_t s = 0; s < n; ++s) {
-          Eigen::Matrix<double, 6, 1> raw;
-          for (int i = 0; i < 6; ++i) raw[i] = analog.values[s * channels + static_cast<std::size_t>(plate.channels[i])];
-          if (plate.type == 4) raw = (plate.calibration * raw).eval();
-          const Eigen::Vector3d F = raw.head<3>() * newtons;
-          const Eigen::Vector3d M = raw.tail<3>() * newton_metres + F.cross(plate.origin);
-          plate.force[s] = R * F;
-          plate.moment[s] = R * M;
-          if (F.z() != 0.0) {
-            const Eigen::Vector3d r(-M.y() / F.z(), M.x() / F.z(), 0.0);
-            plate.cop[s] = R * r + plate.centre;
-            plate.free_moment[s] = R * (M + F.cross(r));
-          } else {
-            plate.cop[s] = plate.free_moment[s] = Eigen::Vector3d::Constant(nan);
-          }
-        }
-      }
-      file.platforms.push_back(std::move(plate));
-    }
-  }
+  detail::readC3dForcePlatforms(file, where);
   return file;
 }
 

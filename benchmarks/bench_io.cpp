@@ -2,6 +2,11 @@
 // 2 kHz, 2 force platforms; 1.3 MB), from disk (io::readC3d) and from memory (io::parseC3d: header, parameters,
 // markers, analog channels and both platforms' wrenches per analog sample), and writing its forces as a .mot.
 //
+// The results take about 6 MB (markers, residuals, analog values, four wrench series per platform): when the
+// allocator hands back fresh pages each time (as after the disk read's 1.3 MB buffer is freed, or in a new
+// process) a parse costs about 10 ms on the 2-core machine this was written on; run alone
+// (--benchmark_filter=Parse), with the pages reused, 0.8 ms.
+//
 // Usage: mmc_bench_io [Google Benchmark flags]. The data are read from ../shared/data next to the source tree.
 
 #include <mmc/io/c3d.hpp>

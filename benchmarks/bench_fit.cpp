@@ -1,12 +1,17 @@
 // mmc_bench_fit: biomechanical fitting (fit/subject_fit.hpp) in the synthetic world. A check first (a 3 s session's
 // true markers fitted: knee and hip flexion against the true motion), then with --table the accuracy table (inputs:
 // true markers, the detector's aim points, spline reconstruction, robust triangulation; 3 seeds, 1.0 m/s) and the
-// solver-settings table (linear solver, trust region, analytic vs autodiff, threads), then Google Benchmark timings
-// of the whole subject fit of a 10 s trial and of one warm-started tracking IK frame.
+// solver-settings table (linear solver, trust region, analytic vs autodiff, threads), the OpenSim IK comparisons on
+// real marker data (OpenSim's Rajagopal walking trial, Pose2Sim's Balancing trial: per coordinate against OpenSim's
+// results), then Google Benchmark timings of the whole subject fit of a 10 s trial, of one warm-started tracking IK
+// frame and of IK over OpenSim's walking trial on its .osim model.
 #include "common.hpp"
 
 #include <mmc/fit/subject_fit.hpp>
+#include <mmc/io/ik_setup.hpp>
 #include <mmc/io/load_model.hpp>
+#include <mmc/io/mot.hpp>
+#include <mmc/io/trc.hpp>
 #include <mmc/io/model_files.hpp>
 #include <mmc/metrics/model_markers.hpp>
 #include <mmc/metrics/truth.hpp>
@@ -239,6 +244,146 @@ void tables(bool quick) {
   }
 }
 
+// OpenSim's data: model, IK set-up, .trc (Y-up), reference coordinates; `row_of(frame)` maps a .trc frame to a
+// reference row (-1: none).
+struct OpenSimTrial {
+  const char* name;
+  std::string osim, setup, trc, reference;
+  double reference_rate;  ///< rows per second of the reference, from reference_start
+  double reference_start;
+};
+
+const std::string kData = std::string(MMC_SOURCE_DIR) + "/../shared/data/";
+const std::string kWalk = kData + "opensim-rajagopal-walk/OpenSim/Examples/Moco/example3DWalking/";
+const std::string kP2s = kData + "pose2sim-demo/";
+
+std::vector<OpenSimTrial> openSimTrials() {
+  const std::string batch = kP2s + "batch_8de51c7/Pose2Sim/";
+  const std::string trial = batch + "S00_Demo_BatchSession/S00_P00_SingleParticipant/S00_P00_OpenSim/";
+  return {{"Rajagopal walk (vs RRA-adjusted IK)", kWalk + "subject_walk_scaled.osim", kWalk + "ik_tasks_walk.xml",
+           kWalk + "markers_walk.trc", kWalk + "coordinates.sto", 1000.0, 0.45},
+          {"Pose2Sim balancing (vs their IK)", trial + "Model_Pose2Sim_body25b_scaled.osim",
+           batch + "OpenSim_Setup/IK_Setup_Pose2Sim_Body25b.xml",
+           kP2s + "session_a948c20/Pose2Sim/S00_Demo_Session/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/"
+                  "pose-3d/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc",
+           trial + "S00_P00_T01_BalancingTrial_filt_butterworth_0-100_body25b.mot", 60.0, 0.0}};
+}
+
+struct LoadedTrial {
+  kinematics::Model<double> model;
+  MarkerTrajectories markers;
+  fit::MarkerBinding binding;
+  std::vector<costs::CoordinateTerm> tasks;
+};
+
+LoadedTrial loadTrial(const OpenSimTrial& t) {
+  LoadedTrial l;
+  l.model = io::loadModel(t.osim);
+  const io::IkSetup setup = io::readIkSetup(t.setup);
+  io::applyIkMarkerWeights(l.model, setup);
+  for (const auto& task : io::coordinateTasks(l.model, setup))
+    l.tasks.push_back({task.coordinate, task.value, task.value, task.weight});
+  io::TrcReadOptions trc;
+  trc.axes = io::TrcAxes::kOpenSimYUp;
+  l.markers = io::readTrc(t.trc, trc);
+  l.binding = fit::bindMarkers(l.model, l.markers, t.trc);
+  return l;
+}
+
+fit::TrialFit ikOf(const LoadedTrial& l, fit::FitOptions options) {
+  options.ik.tasks = l.tasks;
+  const Eigen::Matrix3Xd scales = Eigen::Matrix3Xd::Ones(3, l.model.numScaleGroups());
+  return fit::trackTrial(l.model, scales, l.model.markerOffsets(), l.markers, l.binding, options, nullptr, "ik");
+}
+
+/// RMS over frames and weighted markers of the model's markers (at q_of(f)) against the measured ones (mm).
+template <typename Q>
+double markerRmsMm(const LoadedTrial& l, const std::vector<int>& frames, Q q_of) {
+  kinematics::Data<double> d(l.model);
+  double sum = 0.0;
+  int n = 0;
+  for (int f : frames) {
+    kinematics::computeMarkers(l.model, d, q_of(f));
+    for (int m = 0; m < l.model.numMarkers(); ++m) {
+      const int j = l.binding.column[m];
+      if (j < 0 || l.model.marker(m).weight <= 0.0 || !l.markers.point(f, j).allFinite()) continue;
+      sum += (d.marker_positions.col(m) - l.markers.point(f, j)).squaredNorm();
+      ++n;
+    }
+  }
+  return n ? 1000.0 * std::sqrt(sum / n) : NAN;
+}
+
+void openSimTables() {
+  for (const OpenSimTrial& t : openSimTrials()) {
+    const LoadedTrial l = loadTrial(t);
+    io::MotReadOptions mo;
+    mo.is_translational = [&](const std::string& n) {
+      const int c = l.model.findCoordinate(n);
+      return c < 0 || !l.model.coordinate(c).rotational;
+    };
+    const io::MotFile ref = io::readMot(t.reference, mo);
+    auto rowOf = [&](int f) {
+      const double time = f / l.markers.fps - t.reference_start;
+      const long r = std::lround(time * t.reference_rate);
+      return r >= 0 && r < ref.motion.frames ? static_cast<int>(r) : -1;
+    };
+    std::vector<int> common;
+    for (int f = 0; f < l.markers.frames; ++f)
+      if (rowOf(f) >= 0) common.push_back(f);
+    fit::FitOptions opensim_like;  // OpenSim's IK: weighted least squares, no limit terms
+    opensim_like.ik.huber_m = INFINITY;
+    opensim_like.ik.soft_limits = false;
+    opensim_like.ik.outlier_m = INFINITY;
+    const auto t0 = std::chrono::steady_clock::now();
+    const fit::TrialFit ours = ikOf(l, {});
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const fit::TrialFit ls = ikOf(l, opensim_like);
+    auto refQ = [&](int f) {
+      Eigen::VectorXd q = l.model.defaultCoordinates();
+      for (int k = 0; k < ref.motion.numCoordinates(); ++k) {
+        const int c = l.model.findCoordinate(ref.motion.coordinate_names[k]);
+        if (c >= 0) q[c] = ref.motion.at(rowOf(f), k);
+      }
+      return q;
+    };
+    std::printf("
+OpenSim IK comparison: %s; %d frames (%zu with a reference row), %d of %d markers weighted
+",
+                t.name, l.markers.frames, common.size(), l.binding.bound, l.model.numMarkers());
+    std::printf("  marker RMS: mmc default %.1f mm, mmc least squares no limits %.1f mm, at the reference's "
+                "coordinates %.1f mm; mmc IK %.0f frames/s
+",
+                markerRmsMm(l, common, [&](int f) { return Eigen::VectorXd(ours.motion.row(f)); }),
+                markerRmsMm(l, common, [&](int f) { return Eigen::VectorXd(ls.motion.row(f)); }),
+                markerRmsMm(l, common, refQ), l.markers.frames / seconds);
+    std::printf("  %-22s %14s %14s   (RMS difference to the reference over the common frames; deg or mm)
+",
+                "coordinate", "mmc default", "least squares");
+    for (int k = 0; k < ref.motion.numCoordinates(); ++k) {
+      const int c = l.model.findCoordinate(ref.motion.coordinate_names[k]);
+      if (c < 0 || l.model.coordinate(c).locked) continue;
+      const double unit = l.model.coordinate(c).rotational ? 180.0 / M_PI : 1000.0;
+      double a = 0.0, b = 0.0;
+      for (int f : common) {
+        a += std::pow(ours.motion.at(f, c) - ref.motion.at(rowOf(f), k), 2);
+        b += std::pow(ls.motion.at(f, c) - ref.motion.at(rowOf(f), k), 2);
+      }
+      std::printf("  %-22s %14.2f %14.2f\n", l.model.coordinate(c).name.c_str(), unit * std::sqrt(a / common.size()),
+                  unit * std::sqrt(b / common.size()));
+    }
+  }
+}
+
+void BM_OpenSimWalkIk(benchmark::State& state) {
+  static const LoadedTrial l = loadTrial(openSimTrials()[0]);
+  for (auto _ : state) benchmark::DoNotOptimize(ikOf(l, {}));
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(l.markers.frames), benchmark::Counter::kIsIterationInvariantRate);
+  state.SetLabel("238 frames, 41 markers, subject_walk_scaled.osim (OpenSim: ~17 frames/s)");
+}
+BENCHMARK(BM_OpenSimWalkIk)->Unit(benchmark::kMillisecond);
+
 const synth::SyntheticSession& timingSession() {
   static const synth::SyntheticSession s = session(1, 10.0);
   return s;
@@ -298,7 +443,10 @@ int main(int argc, char** argv) {
       argc, argv, "mmc_bench_fit",
       [&] {
         const bool ok = check();
-        if (ok && table) tables(quick);
+        if (ok && table) {
+          tables(quick);
+          openSimTables();
+        }
         return ok;
       },
       "the fit of a session's true markers is off (see the table)");

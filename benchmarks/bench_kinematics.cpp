@@ -13,6 +13,7 @@
 // (positions 1e-12 m, Jacobians 1e-10) or mmc's Jacobian disagrees with its own central differences.
 
 #include <mmc/io/load_model.hpp>
+#include <mmc/io/osim.hpp>
 #include <mmc/io/model_files.hpp>
 #include <mmc/io/urdf.hpp>
 #include <mmc/kinematics.hpp>
@@ -141,6 +142,29 @@ const Model& exactKneeModel() {
   return model;
 }
 
+/// The seed .osim the URDF was generated from, imported directly (io::readOsim: 23 bodies, one joint per OpenSim
+/// joint, custom joints with child placements, the patellae's couplers eliminated), with Setup's poses mapped by
+/// coordinate name: the cost of importing instead of converting.
+struct OsimSetup {
+  Model model;
+  std::vector<Eigen::VectorXd> poses;
+  OsimSetup() : model(mmc::io::readOsim(std::string(MMC_SOURCE_DIR) +
+                                        "/../shared/data/seed-models/Rajagopal_Neck_mbl_movi_87_rev15.osim")
+                          .model) {
+    const Setup& s = setup();
+    for (const Eigen::VectorXd& p : s.poses) {
+      Eigen::VectorXd q = model.defaultCoordinates();
+      for (int c = 0; c < model.numCoordinates(); ++c) q[c] = p[s.model.findCoordinate(model.coordinate(c).name)];
+      poses.push_back(q);
+    }
+  }
+};
+
+const OsimSetup& osimSetup() {
+  static const OsimSetup o;
+  return o;
+}
+
 // --- mmc ---------------------------------------------------------------------------------------------------------
 
 void timeMmcFK(benchmark::State& state, const Model& model) {
@@ -172,6 +196,34 @@ BENCHMARK(BM_mmc_FK);
 
 void BM_mmc_FK_ExactKnee(benchmark::State& state) { timeMmcFK(state, exactKneeModel()); }
 BENCHMARK(BM_mmc_FK_ExactKnee);
+
+void BM_mmc_FK_Osim(benchmark::State& state) {
+  const OsimSetup& o = osimSetup();
+  Data data(o.model);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    mmc::kinematics::computeMarkers(o.model, data, o.poses[i++ % kNumPoses].data());
+    benchmark::DoNotOptimize(data.marker_positions.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetLabel("seed .osim imported: 23 bodies, 85 markers");
+}
+BENCHMARK(BM_mmc_FK_Osim);
+
+void BM_mmc_Jacobian_Osim(benchmark::State& state) {
+  const OsimSetup& o = osimSetup();
+  Data data(o.model);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const double* q = o.poses[i++ % kNumPoses].data();
+    mmc::kinematics::computeMarkers(o.model, data, q);
+    mmc::kinematics::computeMarkerJacobians(o.model, data, q);
+    benchmark::DoNotOptimize(data.marker_jacobian.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetLabel("seed .osim imported: 23 bodies, 85 markers");
+}
+BENCHMARK(BM_mmc_Jacobian_Osim);
 
 void BM_mmc_FK_bodies(benchmark::State& state) {
   const Setup& s = setup();

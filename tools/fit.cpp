@@ -197,6 +197,8 @@ int runFit(int argc, char** argv, std::ostream& out, std::ostream& err) {
     subject.model = model_path;
     subject.body = result.subject;
     io::writeSubjectToml(fs::path(cl.out) / "subject.toml", subject);
+    const bool osim = fs::path(model_path).extension() == ".osim";
+    if (osim) io::writeScaledOsim(model_path, model, result.subject, (fs::path(cl.out) / "subject.osim").string());
     out << "Subject fit: " << result.summary.num_successful_steps + result.summary.num_unsuccessful_steps
         << " iterations, cost " << std::scientific << std::setprecision(3) << result.summary.initial_cost << " -> "
         << result.summary.final_cost << std::fixed << std::setprecision(2) << " (" << result.seconds_subject
@@ -221,8 +223,9 @@ int runFit(int argc, char** argv, std::ostream& out, std::ostream& err) {
       report["trials"].push_back(trialReport(result.trials[t], names[t]));
     }
     io::writeFileAtomically(fs::path(cl.out) / "report.json", report.dump(1) + "\n");
-    out << "Wrote " << (fs::path(cl.out) / "subject.toml").string() << ", one .mot and one _model_markers.trc per "
-        << "trial, and report.json\n";
+    out << "Wrote " << (fs::path(cl.out) / "subject.toml").string()
+        << (osim ? ", the scaled model subject.osim (opens in OpenSim 4 with the .mot files)" : "")
+        << ", one .mot and one _model_markers.trc per trial, and report.json\n";
     return 0;
   });
 }

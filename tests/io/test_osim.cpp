@@ -385,7 +385,7 @@ TEST(Osim, FourAndThreeFormatsAgreeWithHandKinematics) {
     EXPECT_DOUBLE_EQ(m->bodies[0].inertia[1], 0.02);
   }
   // Hand kinematics (OpenSim's semantics) at q = (hip 0.4, height 0.9, knee -0.7) with scales.
-  auto xyz = [](double a, double b, double c) {
+  auto xyz = [](double a, double b, double c) -> Eigen::Matrix3d {
     return mmc::kinematics::axisAngleRotation<double>(Eigen::Vector3d::UnitX(), a) *
            mmc::kinematics::axisAngleRotation<double>(Eigen::Vector3d::UnitY(), b) *
            mmc::kinematics::axisAngleRotation<double>(Eigen::Vector3d::UnitZ(), c);

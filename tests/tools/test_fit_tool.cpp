@@ -5,6 +5,8 @@
 #include "tool_util.hpp"
 
 #include <mmc/io/mot.hpp>
+#include <mmc/io/osim.hpp>
+#include <mmc/kinematics/forward_kinematics.hpp>
 #include <mmc/io/subject_toml.hpp>
 #include <mmc/io/trc.hpp>
 #include <mmc/metrics/truth.hpp>
@@ -125,6 +127,45 @@ TEST(FitTool, IkRunsOnAnOsimModelWithItsIkSetup) {
   EXPECT_EQ(b.code, 1);
   EXPECT_NE(b.err.find(bad + ": line 2"), std::string::npos) << b.err;
   EXPECT_NE(b.err.find("no_such"), std::string::npos) << b.err;
+}
+
+TEST(FitTool, FitOfAnOsimModelWritesAScaledOsimThatPlaysTheMotion) {
+  // The Moco walking model fitted to its own trial: subject.osim, read back, at the written .mot's coordinates puts
+  // its markers where the fit's model markers (.trc) are: the scaled model and the motion open together in OpenSim.
+  const std::string dir =
+      std::string(MMC_SOURCE_DIR) + "/../shared/data/opensim-rajagopal-walk/OpenSim/Examples/Moco/example3DWalking/";
+  mmc::test::TemporaryFolder tmp("mmc_fit_osim");
+  const auto r = run(runFit, {"mmc fit", "--model", dir + "subject_walk_scaled.osim", "--setup",
+                              dir + "ik_tasks_walk.xml", "--axes", "opensim", "--out", tmp.path().string(),
+                              dir + "markers_walk.trc"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("subject.osim"), std::string::npos) << r.out;
+  const io::OsimModel scaled = io::readOsim((tmp.path() / "subject.osim").string());
+  const auto mot = io::readMot(tmp.path() / "markers_walk.mot");
+  const MarkerTrajectories fitted = io::readTrc(tmp.path() / "markers_walk_model_markers.trc");
+  ASSERT_EQ(mot.motion.frames, 238);
+  ASSERT_EQ(fitted.frames, 238);
+  kinematics::Data<double> d(scaled.model);
+  double worst = 0.0;
+  int compared = 0;
+  for (int f = 0; f < 238; f += 7) {
+    Eigen::VectorXd q = scaled.model.defaultCoordinates();
+    for (int k = 0; k < mot.motion.numCoordinates(); ++k) {
+      const int c = scaled.model.findCoordinate(mot.motion.coordinate_names[k]);
+      ASSERT_GE(c, 0) << mot.motion.coordinate_names[k];
+      q[c] = mot.motion.at(f, k);
+    }
+    kinematics::computeMarkers(scaled.model, d, q);
+    for (int j = 0; j < fitted.numMarkers(); ++j) {
+      const int m = scaled.model.findMarker(fitted.marker_names[j]);
+      ASSERT_GE(m, 0) << fitted.marker_names[j];
+      if (!fitted.point(f, j).allFinite()) continue;
+      worst = std::max(worst, (d.marker_positions.col(m) - fitted.point(f, j)).norm());
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 30 * 60);
+  EXPECT_LT(worst, 1e-6);  // the .mot's 10 decimals of a degree and the .trc's round trip
 }
 
 }  // namespace

@@ -1,9 +1,9 @@
-// mmc_bench_fit: biomechanical fitting (fit/subject_fit.hpp) in the synthetic world. A check first (a 3 s session's
+// mmc_bench_fit: biomechanical fitting (fit/subject_fit.hpp) in the synthetic world and on OpenSim's data. A check first (a 3 s session's
 // true markers fitted: knee and hip flexion against the true motion), then with --table the accuracy table (inputs:
 // true markers, the detector's aim points, spline reconstruction, robust triangulation; 3 seeds, 1.0 m/s) and the
 // solver-settings table (linear solver, trust region, analytic vs autodiff, threads), the OpenSim IK comparisons on
 // real marker data (OpenSim's Rajagopal walking trial, Pose2Sim's Balancing trial: per coordinate against OpenSim's
-// results), then Google Benchmark timings of the whole subject fit of a 10 s trial, of one warm-started tracking IK
+// results; --opensim prints only these), then Google Benchmark timings of the whole subject fit of a 10 s trial, of one warm-started tracking IK
 // frame and of IK over OpenSim's walking trial on its .osim model.
 #include "common.hpp"
 
@@ -347,18 +347,14 @@ void openSimTables() {
       }
       return q;
     };
-    std::printf("
-OpenSim IK comparison: %s; %d frames (%zu with a reference row), %d of %d markers weighted
-",
+    std::printf("\nOpenSim IK comparison: %s; %d frames (%zu with a reference row), %d of %d markers weighted\n",
                 t.name, l.markers.frames, common.size(), l.binding.bound, l.model.numMarkers());
     std::printf("  marker RMS: mmc default %.1f mm, mmc least squares no limits %.1f mm, at the reference's "
-                "coordinates %.1f mm; mmc IK %.0f frames/s
-",
+                "coordinates %.1f mm; mmc IK %.0f frames/s\n",
                 markerRmsMm(l, common, [&](int f) { return Eigen::VectorXd(ours.motion.row(f)); }),
                 markerRmsMm(l, common, [&](int f) { return Eigen::VectorXd(ls.motion.row(f)); }),
                 markerRmsMm(l, common, refQ), l.markers.frames / seconds);
-    std::printf("  %-22s %14s %14s   (RMS difference to the reference over the common frames; deg or mm)
-",
+    std::printf("  %-22s %14s %14s   (RMS difference to the reference over the common frames; deg or mm)\n",
                 "coordinate", "mmc default", "least squares");
     for (int k = 0; k < ref.motion.numCoordinates(); ++k) {
       const int c = l.model.findCoordinate(ref.motion.coordinate_names[k]);
@@ -428,13 +424,15 @@ BENCHMARK(BM_TrackingIkFrame)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 int main(int argc, char** argv) {
-  bool table = false, quick = false;
+  bool table = false, quick = false, opensim_only = false;
   int kept = 1;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--table") == 0)
       table = true;
     else if (std::strcmp(argv[i], "--quick") == 0)
       quick = true;
+    else if (std::strcmp(argv[i], "--opensim") == 0)
+      opensim_only = true;
     else
       argv[kept++] = argv[i];
   }
@@ -443,10 +441,8 @@ int main(int argc, char** argv) {
       argc, argv, "mmc_bench_fit",
       [&] {
         const bool ok = check();
-        if (ok && table) {
-          tables(quick);
-          openSimTables();
-        }
+        if (ok && table) tables(quick);
+        if (ok && (table || opensim_only)) openSimTables();
         return ok;
       },
       "the fit of a session's true markers is off (see the table)");

@@ -32,10 +32,10 @@ struct ModelFiles {
   std::string source;
 };
 
-/// The files loadModel() reads for `path` (a URDF, or a sidecar naming its URDF), by the same rules.
+/// The files loadModel() reads for `path` (a URDF, a sidecar naming its URDF, or an .osim), by the same rules.
 ModelFiles modelFiles(const std::string& path) {
   ModelFiles files;
-  files.sidecar = io::modelSidecarPath(path);
+  files.sidecar = fs::path(path).extension() == ".osim" ? std::string() : io::modelSidecarPath(path);
   if (files.sidecar != path) files.urdf = path;
   files.name = fs::path(path).stem().string();
   if (!files.sidecar.empty()) {
@@ -273,7 +273,7 @@ int runModelInfo(int argc, char** argv, std::ostream& out, std::ostream& err) {
     }
 
     out << "Model        " << files.name << "\n";
-    out << "URDF         " << files.urdf << "\n";
+    out << (fs::path(files.urdf).extension() == ".osim" ? "OpenSim      " : "URDF         ") << files.urdf << "\n";
     if (!files.sidecar.empty()) out << "Sidecar      " << files.sidecar << "\n";
     if (!files.source.empty()) out << "Source       " << files.source << "\n";
     if (!markers_path.empty()) out << "Marker set   " << marker_set << " (" << markers_path << ")\n";

@@ -179,6 +179,8 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         Vec3<S> translation = Vec3<S>::Zero();
         Mat3<S> scale_jacobian = Mat3<S>::Zero();  // d(translation)/d(s_parent), joint frame
         for (const auto& a : joint.translations) {
+          if (a.coordinate < 0 && a.function.kind == AxisFunction<S>::Kind::Constant && a.function.offset == S(0))
+            continue;  // an unused axis (most of OpenSim's rotational joints)
           const S d = a.function.evaluate(a.coordinate >= 0 ? q[a.coordinate] : S(0));
           if (f.parent_scaled && a.scales()) {
             const Vec3<S> along = a.axis * d;
@@ -190,7 +192,8 @@ void forwardKinematics(const Model<S>& model, Data<S>& data, const S* q, const S
         }
         if (f.parent_scaled) data.joint_translation_scale[b] = f.R * scale_jacobian;
         origin.noalias() += f.R * translation;
-        Mat3<S> R = world_from_parent.R * f.R;
+        Mat3<S> R;
+        detail::multiply3(world_from_parent.R, f.R, R);
         for (const auto& a : joint.rotations) {
           if (a.coordinate < 0 && a.function.kind == AxisFunction<S>::Kind::Constant && a.function.offset == S(0))
             continue;
@@ -314,17 +317,28 @@ void computeDofColumns(const Model<S>& model, Data<S>& data, const S* q) {
       data.dof_linear[dofOf(a.coordinate)] += world_from_parent.R * (direction * derivative);
     }
     Mat3<S> R = world_from_joint;
-    for (const auto& a : joint.rotations) {
-      const S angle = a.function.evaluate(a.coordinate >= 0 ? q[a.coordinate] : S(0));
+    for (std::size_t k = 0; k < joint.rotations.size(); ++k) {
+      const auto& a = joint.rotations[k];
+      if (a.coordinate < 0 && a.function.kind == AxisFunction<S>::Kind::Constant && a.function.offset == S(0))
+        continue;  // an unused axis
+      S derivative = S(0);
+      const S angle = a.function.evaluate(a.coordinate >= 0 ? q[a.coordinate] : S(0), &derivative);
       if (a.coordinate >= 0) {
-        S derivative;
-        a.function.evaluate(q[a.coordinate], &derivative);
         const Vec3<S> w = R * (a.axis * derivative);
         const int dof = dofOf(a.coordinate);
         data.dof_angular[dof] += w;
         data.dof_linear[dof] -= w.cross(pose.t);
       }
-      R = R * axisAngleRotation<S>(a.axis, angle);
+      if (k + 1 == joint.rotations.size()) break;  // the last rotation moves no later axis
+      const int aligned = detail::alignedAxis(a.axis);
+      if (aligned >= 0) {
+        using std::cos;
+        using std::sin;
+        const Mat3<S> before = R;
+        detail::multiplyByAxisRotation<S>(before, aligned, cos(angle), sin(angle), R);
+      } else {
+        R = R * axisAngleRotation<S>(a.axis, angle);
+      }
     }
   }
 }

@@ -57,6 +57,9 @@ int runConvert(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// `mmc convert FILE.c3d --out FILE.trc [--forces FILE.mot] [--force-point centre|cop] [--units mm|m]
 /// [--axes world|opensim]`: the markers (metres in memory, written in mm by default) and the force platforms.
 int convertC3d(int argc, char** argv, std::ostream& out, std::ostream& err);
+/// `mmc convert MODEL.osim --out DIR [--name NAME]`: an OpenSim model as DIR/NAME.urdf, the sidecar DIR/NAME.toml
+/// and the marker set DIR/markers_NAME.toml, printing what the URDF + sidecar cannot hold.
+int convertOsim(int argc, char** argv, std::ostream& out, std::ostream& err);
 
 /// `relative` (e.g. "keypoints/body25b.toml") under $MMC_MODELS_DIR, ./models, the install location or the source
 /// tree's models/, the first that exists; otherwise an mmc::Error listing where it looked.
@@ -100,7 +103,7 @@ inline const std::vector<Command>& commands() {
        runSynth},
       {"eval", "score a reconstruction (GC, marker error, limits, noise, truth, walkway): 'mmc eval --truth DIR ...'",
        runEval},
-      {"convert", "other tools' files: a C3D file's markers -> .trc and force platforms -> .mot", runConvert},
+      {"convert", "other tools' files: C3D markers -> .trc and forces -> .mot; an OpenSim .osim -> URDF + sidecar + markers", runConvert},
       {"capture", "record GigE Vision cameras (Aravis): 'mmc capture --camera IP ... --out DIR'", runCapture},
   };
   return table;

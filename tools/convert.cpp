@@ -1,14 +1,16 @@
 // `mmc convert`: files of other tools to the files mmc and OpenSim read. The input's extension chooses the
 // conversion, one function per kind of input with its own options (convertC3d: a C3D file's markers to a .trc and
-// its force platforms to a .mot; an .osim branch goes beside it).
+// its force platforms to a .mot; convertOsim: an OpenSim model to mmc's URDF, sidecar and marker set).
 #include "commands.hpp"
 
 #include <mmc/io/c3d.hpp>
+#include <mmc/io/osim_convert.hpp>
 #include <mmc/io/trc.hpp>
 
 #include <CLI/CLI.hpp>
 
 #include <cctype>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -26,6 +28,7 @@ struct InputKind {
 const std::vector<InputKind>& inputKinds() {
   static const std::vector<InputKind> kinds = {
       {".c3d", "motion capture: markers -> .trc (--out), force platforms -> .mot (--forces)", convertC3d},
+      {".osim", "OpenSim model -> URDF, model sidecar and marker set in the folder --out", convertOsim},
   };
   return kinds;
 }
@@ -34,6 +37,12 @@ std::string lowerExtension(const std::string& path) {
   std::string extension = std::filesystem::path(path).extension().string();
   for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return extension;
+}
+
+std::string scientific(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.1e", value);
+  return buffer;
 }
 
 std::string percent(std::size_t part, std::size_t whole) {
@@ -139,6 +148,43 @@ int convertC3d(int argc, char** argv, std::ostream& out, std::ostream& err) {
       if (point == "cop" && undefined > 0)
         out << "  " << undefined << " samples have no centre of pressure (F_z = 0): written as NaN\n";
     }
+    return 0;
+  });
+}
+
+int convertOsim(int argc, char** argv, std::ostream& out, std::ostream& err) {
+  const std::string program = argc > 0 ? argv[0] : "mmc convert";
+  CLI::App app{"Convert an OpenSim model (.osim) to mmc's URDF, model sidecar and marker set", program};
+  std::string input, folder, name;
+  app.add_option("input", input, "the .osim file (OpenSim 4.x or 3.x)")->required();
+  app.add_option("--out,-o", folder, "the folder to write NAME.urdf, NAME.toml and markers_NAME.toml into (created "
+                                     "when missing)")->required();
+  app.add_option("--name", name, "the files' name (default: the .osim's stem)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e, out, err) == 0 ? 0 : 2;
+  }
+  return reportErrors(program, err, [&] {
+    io::readOsim(input);  // a broken model is reported before the folder is created
+    std::error_code ec;
+    std::filesystem::create_directories(folder, ec);
+    check(!ec && std::filesystem::is_directory(folder), folder, "cannot create the folder: ", ec.message());
+    const io::OsimConversion c = io::convertOsimFiles(input, folder, name);
+    const io::UrdfExport& f = c.files;
+    out << input << ": " << c.check.poses << " random poses, unscaled: markers and body origins to "
+        << scientific(c.check.marker) << " m, orientations to " << scientific(c.check.rotation) << "\n";
+    out << "What the URDF + sidecar cannot hold (also in the sidecar's comments):\n";
+    for (std::size_t i = 1; i < c.notes.size(); ++i) out << "  - " << c.notes[i] << "\n";
+    out << "Wrote " << c.paths.urdf << " (" << f.links << " links, " << f.joints << " joints, " << f.mimic_joints
+        << " mimic)\n";
+    out << "Wrote " << c.paths.sidecar << " (" << f.config.locked.size() << " locked, " << f.config.defaults.size()
+        << " defaults, " << f.config.scale_groups.size() << " scale groups, " << f.config.couplings.size()
+        << " couplings)\n";
+    if (!c.paths.markers.empty())
+      out << "Wrote " << c.paths.markers << " (" << f.markers.markers.size() << " markers)\n";
+    else
+      out << "No marker set written: the model has no markers\n";
     return 0;
   });
 }

@@ -39,8 +39,10 @@ struct MarkerSet {
 };
 
 /// A joint driven by a function of a coordinate that URDF cannot express (URDF's <mimic> is linear): the sidecar's
-///   [couplings.<joint>] coordinate = "knee_angle_r", function = "simm_spline" | "natural_spline" | "linear",
-///   x = [...], y = [...] (splines) or slope = ..., offset = ... (linear)
+///   [couplings.<joint>] coordinate = "knee_angle_r",
+///   function = "simm_spline" | "natural_spline" | "piecewise_linear" (x = [...], y = [...], x increasing),
+///   "polynomial" (coefficients = [c0, ..., cn], highest order first, as OpenSim's PolynomialFunction)
+///   or "linear" (slope = ..., offset = ...)
 /// replaces the motion of URDF joint <joint> (a mimic of `coordinate`) by that function (radians or metres).
 struct Coupling {
   std::string joint;
@@ -237,6 +239,10 @@ inline ModelConfig readModelConfig(const std::string& path) {
           coupling.function = kinematics::AxisFunction<double>::simmSpline(numbers("x"), numbers("y"));
         } else if (function == "natural_spline") {
           coupling.function = kinematics::AxisFunction<double>::naturalCubicSpline(numbers("x"), numbers("y"));
+        } else if (function == "polynomial") {
+          coupling.function = kinematics::AxisFunction<double>::polynomial(numbers("coefficients"));
+        } else if (function == "piecewise_linear") {
+          coupling.function = kinematics::AxisFunction<double>::piecewiseLinear(numbers("x"), numbers("y"));
         } else if (function == "linear") {
           const toml::node* slope = t->get("slope");
           const toml::node* offset = t->get("offset");
@@ -245,8 +251,8 @@ inline ModelConfig readModelConfig(const std::string& path) {
               detail::requireNumber(*slope, path, element + " slope"),
               offset ? detail::requireNumber(*offset, path, element + " offset") : 0.0);
         } else {
-          throw Error(path, str(element, ": function must be simm_spline, natural_spline or linear, got '", function,
-                                "'"));
+          throw Error(path, str(element, ": function must be simm_spline, natural_spline, polynomial, ",
+                                "piecewise_linear or linear, got '", function, "'"));
         }
       } catch (const Error& e) {
         if (e.where() == path) throw;

@@ -19,6 +19,8 @@ set(MMC_CORE_TEST_SOURCES
   io/test_trc.cpp
   io/test_osim.cpp
   io/test_c3d.cpp
+  io/test_urdf_writer.cpp
+  io/test_ik_setup.cpp
   io/test_bad_input.cpp
   synth/test_synth.cpp
   synth/test_synth_config.cpp

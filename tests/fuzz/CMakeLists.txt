@@ -62,3 +62,15 @@ mmc_add_fuzzer(timestamps_csv DICT csv.dict)
 mmc_add_fuzzer(board_views_csv DICT csv.dict)
 mmc_add_fuzzer(c3d DICT c3d.dict
   SEEDS ${MMC_DATA}/c3d-walking/OpenSim/Tests/shared/walking2.c3d)
+set(MMC_P2S_BATCH ${MMC_DATA}/pose2sim-demo/batch_8de51c7/Pose2Sim)
+mmc_add_fuzzer(osim LIBS mmc::urdf mmc::toml DICT opensim.dict
+  SEEDS ${MMC_DATA}/opensim-models/Models/Gait2354_Simbody/gait2354_simbody.osim
+        ${MMC_DATA}/opensim-models/Models/Rajagopal/Rajagopal2016.osim
+        ${MMC_DATA}/seed-models/Rajagopal_Neck_mbl_movi_87_rev15.osim
+        ${MMC_DATA}/opensim-rajagopal-walk/OpenSim/Examples/Moco/example3DWalking/subject_walk_scaled.osim
+        ${MMC_P2S_BATCH}/OpenSim_Setup/Model_Pose2Sim_Body25b.osim)
+mmc_add_fuzzer(ik_setup LIBS mmc::urdf DICT opensim.dict
+  SEEDS ${MMC_P2S_BATCH}/OpenSim_Setup/IK_Setup_Pose2Sim_LSTM.xml
+        ${MMC_P2S_BATCH}/OpenSim_Setup/IK_Setup_Pose2Sim_Body25b.xml
+        ${MMC_DATA}/pose2sim-demo/demo_dde50b4/Pose2Sim/Demo/Opensim/IK_Setup_Pose2Sim_Halpe26.xml
+        ${MMC_DATA}/opensim-rajagopal-walk/OpenSim/Examples/Moco/example3DWalking/ik_tasks_walk.xml)

@@ -5,6 +5,7 @@
 #include <mmc/capture/session_files.hpp>
 #include <mmc/io/c3d.hpp>
 #include <mmc/io/calibration_toml.hpp>
+#include <mmc/io/ik_setup.hpp>
 #include <mmc/io/load_model.hpp>
 #include <mmc/io/mot.hpp>
 #include <mmc/io/npy.hpp>
@@ -65,6 +66,8 @@ const std::map<std::string, std::function<void(const fs::path&)>>& readers() {
       {"timestamps_csv", [](const fs::path& f) { mmc::capture::readTimestampsCsv(f); }},
       {"board_views_csv", [](const fs::path& f) { mmc::calibration::readBoardViewsCsv(f); }},
       {"c3d", [](const fs::path& f) { mmc::io::readC3d(f); }},  // its cases: C3dBadInput.* (tests/io/test_c3d.cpp)
+      {"osim", [](const fs::path& f) { mmc::io::readOsim(f.string()); }},  // Osim.BadInput* (tests/io/test_osim.cpp)
+      {"ik_setup", [](const fs::path& f) { mmc::io::readIkSetup(f.string()); }},  // tests/io/test_ik_setup.cpp
   };
   return table;
 }

@@ -1,9 +1,10 @@
 // `mmc convert` in-process: walking2.c3d to a .trc and a forces .mot compared with OpenSim's std files, the
-// summary it prints, and what it does with inputs it cannot convert.
+// summary it prints, and what it does with inputs it cannot convert; an OpenSim model to URDF + sidecar + markers.
 #include <gtest/gtest.h>
 
 #include "tool_util.hpp"
 
+#include <mmc/io/load_model.hpp>
 #include <mmc/io/mot.hpp>
 #include <mmc/io/trc.hpp>
 
@@ -91,7 +92,8 @@ TEST(ConvertTool, UnknownInputKindsAndBadFiles) {
   // An extension it does not know: usage error, the kinds it knows.
   const auto unknown = run(runConvert, {"mmc convert", "model.xyz", "--out", out});
   EXPECT_EQ(unknown.code, 2);
-  EXPECT_NE(unknown.err.find("cannot convert a file of kind '.xyz' (expected .c3d)"), std::string::npos) << unknown.err;
+  EXPECT_NE(unknown.err.find("cannot convert a file of kind '.xyz' (expected .c3d, .osim)"), std::string::npos)
+      << unknown.err;
   // No input: the usage, on stderr; --help: on stdout.
   EXPECT_EQ(run(runConvert, {"mmc convert"}).code, 2);
   const auto help = run(runConvert, {"mmc convert", "--help"});
@@ -113,6 +115,62 @@ TEST(ConvertTool, UnknownInputKindsAndBadFiles) {
   // The command is in the table.
   const auto table = run(runMmc, {"mmc", "help"});
   EXPECT_NE(table.out.find("convert"), std::string::npos) << table.out;
+}
+
+TEST(ConvertTool, OsimToUrdfSidecarAndMarkers) {
+  mmc::test::TemporaryFolder tmp("mmc_convert_tool_");
+  const std::string osim = std::string(MMC_SOURCE_DIR) + "/../shared/data/opensim-models/Models/Rajagopal/Rajagopal2016.osim";
+  const std::string folder = (tmp.path() / "model").string();  // created by the tool
+  const auto r = run(runConvert, {"mmc convert", osim, "--out", folder});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  const std::string urdf = folder + "/Rajagopal2016.urdf", sidecar = folder + "/Rajagopal2016.toml",
+                    markers = folder + "/markers_Rajagopal2016.toml";
+  EXPECT_NE(r.out.find("Wrote " + urdf + " (52 links, 51 joints, 14 mimic)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Wrote " + sidecar), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Wrote " + markers + " (66 markers)"), std::string::npos) << r.out;
+  // What the URDF + sidecar cannot hold: moved origins, scaling, couplers, clamped, ignored components.
+  for (const char* words : {"Link origin at the joint centre", "tibia_r 8.95 mm", "Scaling:",
+                            "2 CoordinateCouplerConstraints eliminated", "clamped", "Millard2012EquilibriumMuscle",
+                            "0.85-1.15"})
+    EXPECT_NE(r.out.find(words), std::string::npos) << words << "\n" << r.out;
+  const kinematics::Model<double> model = io::loadModel(urdf, markers);
+  EXPECT_EQ(model.numCoordinates(), 37);
+  EXPECT_EQ(model.numMarkers(), 66);
+  // --name chooses the files' names.
+  const auto named = run(runConvert, {"mmc convert", osim, "--out", folder, "--name", "raj"});
+  ASSERT_EQ(named.code, 0) << named.err;
+  EXPECT_TRUE(fs::exists(folder + "/raj.urdf") && fs::exists(folder + "/raj.toml") &&
+              fs::exists(folder + "/markers_raj.toml"));
+}
+
+TEST(ConvertTool, BrokenOsimIsOneLineNamingTheFile) {
+  mmc::test::TemporaryFolder tmp("mmc_convert_tool_");
+  const std::string folder = (tmp.path() / "out").string();
+  const std::string broken = tmp.write("broken.osim", "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"40000\">"
+                                                      "<Model name=\"m\"><BodySet><objects>\n").string();
+  const auto r = run(runConvert, {"mmc convert", broken, "--out", folder});
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("mmc convert: " + broken + ": malformed XML", 0), 0u) << r.err;
+  EXPECT_FALSE(fs::exists(folder));
+  // A model with an unsupported joint: the file and its line.
+  const std::string joint = tmp.write("joint.osim", R"(<?xml version="1.0"?>
+<OpenSimDocument Version="40000"><Model name="m"><Ground name="ground"/>
+<BodySet><objects><Body name="b"><mass>1</mass></Body></objects></BodySet>
+<JointSet><objects><EllipsoidJoint name="j"><socket_parent_frame>/ground</socket_parent_frame>
+<socket_child_frame>/bodyset/b</socket_child_frame></EllipsoidJoint></objects></JointSet></Model></OpenSimDocument>
+)").string();
+  const auto j = run(runConvert, {"mmc convert", joint, "--out", folder});
+  EXPECT_EQ(j.code, 1);
+  EXPECT_EQ(std::count(j.err.begin(), j.err.end(), '\n'), 1) << j.err;
+  EXPECT_EQ(j.err.rfind("mmc convert: " + joint + ": line 4", 0), 0u) << j.err;
+  EXPECT_NE(j.err.find("EllipsoidJoint"), std::string::npos) << j.err;
+  EXPECT_FALSE(fs::exists(folder));
+  // A missing input.
+  const auto missing = run(runConvert, {"mmc convert", (tmp.path() / "none.osim").string(), "--out", folder});
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_EQ(missing.err, "mmc convert: " + (tmp.path() / "none.osim").string() + ": no such file\n");
 }
 
 }  // namespace

@@ -69,8 +69,8 @@ using Mat3 = Eigen::Matrix3d;
 using Tf = kinematics::Transform<double>;
 using Fn = kinematics::AxisFunction<double>;
 
-/// The shortest decimal that reads back as the same double, always with a '.' or an exponent (io/toml.hpp).
-inline std::string number(double v) { return tomlNumber(v); }
+/// The shortest decimal that reads back as the same double, always with a '.' or an exponent (io/toml.hpp); no -0.
+inline std::string number(double v) { return tomlNumber(v == 0.0 ? 0.0 : v); }
 
 inline std::string numbers(const Vec3& v) { return number(v.x()) + " " + number(v.y()) + " " + number(v.z()); }
 

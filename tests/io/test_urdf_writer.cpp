@@ -106,7 +106,9 @@ TEST(UrdfWriter, RealOsimModelsRoundTripThroughUrdfSidecarAndMarkers) {
     ASSERT_TRUE(fs::exists(c.paths.urdf));
     ASSERT_TRUE(fs::exists(c.paths.sidecar));
     ASSERT_EQ(c.paths.markers.empty(), osim.model.numMarkers() == 0);
-    if (e.moved >= 0) EXPECT_EQ(static_cast<int>(c.files.moved.size()), e.moved);
+    if (e.moved >= 0) {
+      EXPECT_EQ(static_cast<int>(c.files.moved.size()), e.moved);
+    }
 
     // What a user loads: the URDF (urdfdom), its sidecar beside it, the marker set.
     const Model<double> urdf = mmc::io::loadModel(c.paths.urdf, c.paths.markers);
@@ -127,8 +129,12 @@ TEST(UrdfWriter, RealOsimModelsRoundTripThroughUrdfSidecarAndMarkers) {
       const auto& back = urdf.coordinate(urdf.findCoordinate(coordinate.name));
       EXPECT_EQ(back.locked, coordinate.locked) << coordinate.name;
       EXPECT_EQ(back.default_value, coordinate.default_value) << coordinate.name;
-      if (std::isfinite(coordinate.lower)) EXPECT_EQ(back.lower, coordinate.lower) << coordinate.name;
-      if (std::isfinite(coordinate.upper)) EXPECT_EQ(back.upper, coordinate.upper) << coordinate.name;
+      if (std::isfinite(coordinate.lower)) {
+        EXPECT_EQ(back.lower, coordinate.lower) << coordinate.name;
+      }
+      if (std::isfinite(coordinate.upper)) {
+        EXPECT_EQ(back.upper, coordinate.upper) << coordinate.name;
+      }
     }
     std::map<std::string, Eigen::Vector3d> shift;
     for (const auto& o : c.files.moved) shift[o.body] = o.shift;
@@ -218,7 +224,9 @@ TEST(UrdfWriter, RajagopalConventionsAsTheProjectsModel) {
   // pelvis_ty = 0.94, and the seed's neck residues (5.5e-11, 3.7e-10 rad), which rajagopal_neck rounds to 0.
   EXPECT_EQ(config.defaults.at("pelvis_ty"), 0.94);
   for (const auto& [name, value] : config.defaults)
-    if (name != "pelvis_ty") EXPECT_LT(std::abs(value), 1e-9) << name;
+    if (name != "pelvis_ty") {
+      EXPECT_LT(std::abs(value), 1e-9) << name;
+    }
 }
 
 namespace {
@@ -381,11 +389,12 @@ TEST(UrdfWriter, SmallModelElementByElement) {
   EXPECT_LT((numbers(attribute("ankle", "origin", "xyz")) - Eigen::Vector3d(0.0, -0.43, -0.01)).norm(), 1e-15);
   // Inertia on the moved shank: its mass centre re-expressed.
   for (auto* l = doc.RootElement()->FirstChildElement("link"); l; l = l->NextSiblingElement("link"))
-    if (std::string(l->Attribute("name")) == "shank")
+    if (std::string(l->Attribute("name")) == "shank") {
       EXPECT_LT((numbers(l->FirstChildElement("inertial")->FirstChildElement("origin")->Attribute("xyz")) -
                  Eigen::Vector3d(0.0, -0.21, -0.01))
                     .norm(),
                 1e-15);
+    }
   // Sidecar: the locked adduction, the non-zero defaults, 5 scale groups, the two non-linear couplings (minus
   // their value at 0: the polynomial 0.01 q^2 - 0.02 q + 0.005 becomes 0.01 q^2 - 0.02 q).
   const mmc::io::ModelConfig config = mmc::io::readModelConfig(c.paths.sidecar);

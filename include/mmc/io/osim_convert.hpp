@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <system_error>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct ConversionCheck {
   double scaled_worst = 0.0;  ///< scaled, worst point distance (m)
   double scaled_median = 0.0; ///< scaled, median over poses of the per-pose worst point distance (m)
   std::string scaled_worst_point;  ///< where the scaled worst is ("marker RHeel", "body toes_r origin")
+  double scaled_marker_worst = 0.0;  ///< scaled, worst marker distance alone (m)
 };
 
 inline ConversionCheck checkConversion(const OsimModel& osim, const kinematics::Model<double>& converted,
@@ -86,6 +88,7 @@ inline ConversionCheck checkConversion(const OsimModel& osim, const kinematics::
     };
     for (int k = 0; k < m.numMarkers(); ++k)
       compare(d_osim.marker_positions.col(k), d_urdf.marker_positions.col(marker[k]), "marker " + m.marker(k).name);
+    if (scaled) result.scaled_marker_worst = std::max(result.scaled_marker_worst, worst);
     for (int b = 0; b < m.numBodies(); ++b) {
       compare(d_osim.world_from_body[b].t, d_urdf.world_from_body[body[b]] * Eigen::Vector3d(-shift[b].cwiseProduct(factor[b])),
               "body " + m.bodyName(b) + " origin");
@@ -155,8 +158,9 @@ inline std::string convertedModelName(const std::string& osim_path) {
 /// - clamped flags (no such thing in URDF or the sidecar);
 /// - the mimic joints' linear fits (exact in [couplings]);
 /// - what readOsim ignored (forces, muscles, geometry, ...).
-/// The written URDF is parsed back with urdfdom (loadUrdf) and the sidecar and markers applied; checkConversion's
-/// unscaled figures must be rounding (else an mmc::Error: a bug). mmc::Error naming the file on bad input.
+/// The URDF is parsed back with urdfdom (loadUrdf, from a scratch copy in `folder`) and the sidecar and markers
+/// applied; checkConversion's unscaled figures must be rounding (else an mmc::Error: a bug) before any file is
+/// written. mmc::Error naming the file on bad input.
 inline OsimConversion convertOsimFiles(const std::string& osim_path, const std::string& folder,
                                        std::string name = "") {
   using namespace detail::osim_convert;
@@ -246,10 +250,21 @@ inline OsimConversion convertOsimFiles(const std::string& osim_path, const std::
     notes.push_back(str("Not kinematics, not converted: ", joinList(osim.ignored), "."));
 
   // The URDF back through urdfdom, the sidecar and markers applied: the check.
+  // (From a scratch copy in the folder, removed again, so that a failed check leaves no output behind.)
   out.paths = modelFilePaths(folder, name);
   check(std::filesystem::is_directory(folder), folder, "not a folder (create it first)");
-  writeFileAtomically(out.paths.urdf, out.files.urdf);
-  kinematics::Model<double> loaded = loadUrdf(out.paths.urdf);
+  const std::filesystem::path scratch = std::filesystem::path(folder) / ("." + name + ".check.urdf");
+  writeFileAtomically(scratch, out.files.urdf);
+  kinematics::Model<double> loaded;
+  try {
+    loaded = loadUrdf(scratch.string());
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove(scratch, ignored);
+    throw;
+  }
+  std::error_code ignored;
+  std::filesystem::remove(scratch, ignored);
   applyModelConfig(loaded, out.files.config, out.paths.sidecar);
   if (!out.files.markers.markers.empty()) applyMarkerSet(loaded, out.files.markers, out.paths.markers);
   out.check = checkConversion(osim, loaded, out.files.moved);
@@ -260,7 +275,10 @@ inline OsimConversion convertOsimFiles(const std::string& osim_path, const std::
                       out.check.rotation, "; with per-body factors uniform in 0.85-1.15 they differ from OpenSim's ",
                       "scaling by up to ", millimetres(out.check.scaled_worst), " mm (",
                       out.check.scaled_worst_point.empty() ? "-" : out.check.scaled_worst_point, "; median of the ",
-                      "per-pose worst ", millimetres(out.check.scaled_median), " mm)."));
+                      "per-pose worst ", millimetres(out.check.scaled_median), " mm; ",
+                      m.numMarkers() == 0 ? std::string("the model has no markers")
+                                          : "markers alone up to " + millimetres(out.check.scaled_marker_worst) + " mm",
+                      ")."));
   out.files.config.source = notes.front();
   out.paths = writeModelFiles(out.files, folder, notes);
   return out;

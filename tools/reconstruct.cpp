@@ -110,6 +110,7 @@ int runReconstruct(int argc, char** argv, std::ostream& out, std::ostream& err) 
     const io::SubjectDetections input =
         io::readSubjectDetections(keypoints, requested, rig, calibration, fps, single_person);
     reportDetections(input, out);
+    checkInput(rig, input.detections, calibration, keypoints, err);
     const KeypointSet set = keypointSetFor(keypoint_set_name, set_option->count() > 0, input.detections);
     options.method = method == "spline"     ? trajectory::ReconstructionMethod::kSpline
                      : method == "explicit" ? trajectory::ReconstructionMethod::kExplicit

@@ -6,11 +6,13 @@
 #include <mmc/core/keypoint_set.hpp>
 #include <mmc/io/model_files.hpp>
 #include <mmc/io/session_detections.hpp>
+#include <mmc/triangulation/input_checks.hpp>
 
 #include <cctype>
 #include <filesystem>
 #include <ostream>
 #include <string>
+#include <vector>
 
 namespace mmc::tools {
 
@@ -35,6 +37,20 @@ inline void reportDetections(const io::SubjectDetections& input, std::ostream& o
     out << "\n";
   }
   if (input.selected) out << "Several people in " << input.crowded_views << " views: selected the subject across views\n";
+}
+
+/// The pre-solve checks (triangulation::checkTriangulationInput()) with the files' names in their errors, before
+/// anything is solved or written; keypoints never detected are one note on `err`.
+inline void checkInput(const CameraRig& rig, const Detections& detections, const std::string& calibration,
+                       const std::vector<std::string>& keypoints, std::ostream& err) {
+  std::string names;
+  for (const auto& k : keypoints) names += (names.empty() ? "" : ", ") + k;
+  const triangulation::InputReport report = triangulation::checkTriangulationInput(rig, detections, {calibration, names});
+  if (report.undetected_keypoints.empty()) return;
+  err << "note: " << report.undetected_keypoints.size() << " keypoint(s) never detected (confidence 0 in every frame "
+      << "and camera), left empty:";
+  for (const auto& k : report.undetected_keypoints) err << " " << k;
+  err << "\n";
 }
 
 }  // namespace mmc::tools

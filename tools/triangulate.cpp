@@ -62,6 +62,7 @@ int runTriangulate(int argc, char** argv, std::ostream& out, std::ostream& err) 
     const io::SubjectDetections input = io::readSubjectDetections(keypoints, set, rig, calibration, fps, single_person);
     const Detections& detections = input.detections;
     reportDetections(input, out);
+    checkInput(rig, detections, calibration, keypoints, err);
     triangulation::TriangulationOptions options;
     options.method = method == "dlt" ? triangulation::TriangulationMethod::kDlt
                                      : triangulation::TriangulationMethod::kRobust;

@@ -8,6 +8,7 @@
 #include <mmc/core/types.hpp>
 #include <mmc/io/npy.hpp>
 #include <mmc/io/openpose_json.hpp>
+#include <mmc/triangulation/input_checks.hpp>
 #include <mmc/triangulation/subject_selection.hpp>
 
 #include <algorithm>
@@ -62,6 +63,31 @@ inline Detections firstPerson(const PeopleDetections& people) {
   return detections;
 }
 
+/// Refuses OpenPose camera folders whose frame counts disagree (triangulation::checkFrameCounts(): file counts or
+/// frame-number spans more than max(2, 2 %) apart): a camera that recorded longer, or at another rate. The error
+/// names the folder given (the session, or the first camera folder) and the cameras. `folders` as for
+/// readOpenPoseSession().
+inline void checkOpenPoseFrameCounts(const std::vector<std::filesystem::path>& folders) {
+  if (folders.empty()) return;
+  const std::vector<std::filesystem::path> cameras =
+      folders.size() == 1 ? findOpenPoseCameraFolders(folders.front()) : folders;
+  std::vector<std::string> names;
+  std::vector<long long> counts, first, last;
+  for (const auto& folder : cameras) {
+    const std::vector<OpenPoseFrameFile> files = listOpenPoseFiles(folder);
+    names.push_back(openPoseCameraName(folder));
+    counts.push_back(static_cast<long long>(files.size()));
+    long long lo = 0, hi = -1;
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      lo = i == 0 ? files[i].frame : std::min(lo, files[i].frame);
+      hi = i == 0 ? files[i].frame : std::max(hi, files[i].frame);
+    }
+    first.push_back(lo);
+    last.push_back(hi);
+  }
+  triangulation::checkFrameCounts(names, counts, first, last, folders.front().string());
+}
+
 /// What readSubjectDetections() read, and how.
 struct SubjectDetections {
   Detections detections;
@@ -73,7 +99,8 @@ struct SubjectDetections {
 /// The detections of one subject: `keypoints` is either one mmc .npz (its cameras must be the rig's names), or
 /// OpenPose JSON (a session folder with per-camera folders, or one folder per camera) read with `set` at `fps`, its
 /// cameras matched to `rig` (matchCameras), and, when any view holds several people and `single_person` is false,
-/// the subject selected across views; otherwise each view's first person. Errors name the file or folder.
+/// the subject selected across views; otherwise each view's first person. OpenPose cameras whose frame counts
+/// disagree are refused (checkOpenPoseFrameCounts()). Errors name the file or folder.
 inline SubjectDetections readSubjectDetections(const std::vector<std::string>& keypoints, const KeypointSet& set,
                                                const CameraRig& rig, const std::string& calibration, double fps,
                                                bool single_person = false,
@@ -88,6 +115,7 @@ inline SubjectDetections readSubjectDetections(const std::vector<std::string>& k
     return result;
   }
   std::vector<fs::path> folders(keypoints.begin(), keypoints.end());
+  checkOpenPoseFrameCounts(folders);
   PeopleDetections people = readOpenPoseSession(folders, set, fps);
   people.camera_names = matchCameras(people.camera_names, rig, calibration, &result.camera_notes);
   for (const auto& frame : people.people)

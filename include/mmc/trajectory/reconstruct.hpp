@@ -301,7 +301,8 @@ inline bool initialSpline(const UniformCubicBSpline& spline, const MarkerTraject
 /// Reconstructs the 3D trajectories of every keypoint of `detections` (one person, frames x cameras x keypoints)
 /// seen by `rig` (cameras matched by name), with the limbs of `keypoints` for the skeleton term (its names must be
 /// the detections' keypoints, in order). Throws mmc::Error for inconsistent inputs and for degenerate data: fewer
-/// than two cameras, no detection above the confidence threshold, a non-positive rate.
+/// than two cameras, no detection above the confidence threshold, a non-positive rate, and the pre-solve checks of
+/// triangulation::checkTriangulationInput() (options.triangulation.check_input).
 inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& detections, const KeypointSet& keypoints,
                                         const ReconstructionOptions& options = {},
                                         const ReconstructionProgress& progress = {}) {
@@ -330,15 +331,21 @@ inline ReconstructionResult reconstruct(const CameraRig& rig, const Detections& 
       for (int j = 0; j < K; ++j) usable += detections.confidence(t, c, j) > options.confidence_threshold;
   check(usable > 0, "reconstruct", "no detection has a confidence above ", options.confidence_threshold,
         " (all confidences zero?)");
+  // The other degenerate input (NaN pixels, one camera seeing, a calibration in the wrong unit, a camera looking
+  // away, left and right swapped), refused before anything is solved; the triangulations below need not repeat it.
+  if (options.triangulation.check_input)
+    triangulation::checkTriangulationInput(rig, detections, {"reconstruct: calibration", "reconstruct: detections"});
+  triangulation::TriangulationOptions triangulation_options = options.triangulation;
+  triangulation_options.check_input = false;
 
   ReconstructionResult result;
   if (progress) progress("triangulating", 0, F);
   triangulation::TriangulationProgress triangulation_progress;
   if (progress) triangulation_progress = [&](int done, int total) { progress("triangulating", done, total); };
   MarkerTrajectories triangulated =
-      triangulation::triangulate(rig, detections, options.triangulation, triangulation_progress);
+      triangulation::triangulate(rig, detections, triangulation_options, triangulation_progress);
   if (options.method != ReconstructionMethod::kRobust && options.loose_triangulation_weight > 0.0) {
-    triangulation::TriangulationOptions loose = options.triangulation;
+    triangulation::TriangulationOptions loose = triangulation_options;
     loose.robust.confidence_threshold = options.confidence_threshold;
     loose.robust.final_weights = triangulation::RobustFinalWeights::kConfidenceTimesCameraWeight;
     loose.max_position_sd = options.loose_position_sd;

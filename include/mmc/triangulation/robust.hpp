@@ -62,6 +62,7 @@
 #include <mmc/core/error.hpp>
 #include <mmc/core/types.hpp>
 #include <mmc/triangulation/dlt.hpp>
+#include <mmc/triangulation/input_checks.hpp>
 
 #include <Eigen/Core>
 
@@ -473,6 +474,10 @@ struct TriangulationOptions {
   double max_position_sd = 0.025;
   /// The detector's pixel noise assumed by the geometric check (px).
   double pixel_sigma_px = 2.0;
+  /// triangulate() refuses degenerate input before it solves (checkTriangulationInput(), input_checks.hpp: NaN
+  /// pixels, all confidences 0, one camera, a calibration in the wrong unit, a camera looking away, left and right
+  /// swapped). Off only for callers that have checked already (reconstruct()) or test the solver on such data.
+  bool check_input = true;
 };
 
 /// The reprojection gate's least weight a_c (the camera weight, for the robust method) for a view to count as one
@@ -787,7 +792,8 @@ class FrameTriangulator {
 /// the detections' keypoints, at their rate, through the reprojection gate (options.max_reprojection_error_px).
 /// Points that cannot be triangulated or that the gate rejects are NaN with confidence 0; their reason is in
 /// `statuses` (frames x keypoints, row-major) when given. Detections' cameras are matched to the rig by
-/// name (mmc::Error for a camera missing from the rig). `progress` is called after each frame.
+/// name (mmc::Error for a camera missing from the rig). `progress` is called after each frame. Degenerate input is
+/// refused first (options.check_input; input_checks.hpp).
 inline MarkerTrajectories triangulate(const CameraRig& rig, const Detections& detections,
                                       const TriangulationOptions& options = {},
                                       const TriangulationProgress& progress = {},
@@ -796,6 +802,7 @@ inline MarkerTrajectories triangulate(const CameraRig& rig, const Detections& de
             static_cast<std::size_t>(detections.frames) * detections.numCameras() * detections.numKeypoints() * 3,
         "triangulate", "detections: expected frames x cameras x keypoints x 3 = ", detections.frames, " x ",
         detections.numCameras(), " x ", detections.numKeypoints(), " x 3 values, got ", detections.values.size());
+  if (options.check_input) checkTriangulationInput(rig, detections, {"triangulate: calibration", "triangulate: detections"});
   FrameTriangulator triangulator(rig, detections.camera_names, options);
   MarkerTrajectories markers(detections.frames, detections.keypoint_names, detections.fps);
   if (statuses) {

@@ -20,6 +20,7 @@ set(MMC_CORE_TEST_SOURCES
   io/test_osim.cpp
   io/test_c3d.cpp
   io/test_bad_input.cpp
+  io/test_degenerate_input.cpp
   synth/test_synth.cpp
   synth/test_synth_config.cpp
   trajectory/test_implicit_mlp.cpp
@@ -30,7 +31,8 @@ set(MMC_CORE_TEST_SOURCES
   fit/test_opensim_ik.cpp
 )
 if(MMC_BUILD_TOOLS)
-  list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp tools/test_reconstruct_tool.cpp tools/test_fit_tool.cpp tools/test_convert_tool.cpp)
+  list(APPEND MMC_CORE_TEST_SOURCES tools/test_tools.cpp tools/test_reconstruct_tool.cpp tools/test_fit_tool.cpp tools/test_convert_tool.cpp
+       tools/test_degenerate_tools.cpp)
   set(MMC_TOOL_TEST_LIBS mmc_tool_commands)  # defined in tools/, added after tests/
 endif()
 mmc_add_test(mmc_tests SOURCES ${MMC_CORE_TEST_SOURCES} LIBS mmc::toml mmc::json mmc::urdf mmc::ceres ${MMC_TOOL_TEST_LIBS})

@@ -518,7 +518,7 @@ inline MarkerTrajectories roughTriangulation(const CameraRig& rig, const Detecti
 }
 
 /// Every pre-solve check of a triangulation or reconstruction (see the top of this file), in this order: the
-/// detections' values, the confidences, the camera count, the rig's scale, the cameras' view of the volume, and the
+/// detections' cameras are in the rig, the detections' values, the confidences, the camera count, the rig's scale, the cameras' view of the volume, and the
 /// body's left/right (checkLeftRight) on a rough triangulation of a few frames (the vertical axis is not checked:
 /// a calibration's world frame need not be Z up). Errors name
 /// `names.detections` or `names.calibration`. The rig must hold the detections' cameras (mmc::Error otherwise).
@@ -527,12 +527,12 @@ inline InputReport checkTriangulationInput(const CameraRig& rig, const Detection
   check(d.values.size() == static_cast<std::size_t>(d.frames) * d.numCameras() * d.numKeypoints() * 3,
         names.detections, "expected frames x cameras x keypoints x 3 = ", d.frames, " x ", d.numCameras(), " x ",
         d.numKeypoints(), " x 3 values, got ", d.values.size());
+  for (const std::string& name : d.camera_names)
+    check(rig.indexOf(name).has_value(), names.calibration, "no camera '", name, "' (a camera of the detections)");
   check(d.frames >= 1, names.detections, "no frames");
   checkDetectionValues(d, names.detections);
   checkConfidences(d, names.detections, &report);
   checkCameraCount(d, names.detections);
-  for (const std::string& name : d.camera_names)
-    check(rig.indexOf(name).has_value(), names.calibration, "no camera '", name, "' (the detections' camera)");
   checkRigScale(rig, d.camera_names, names.calibration);
   checkCamerasSeeVolume(rig, d.camera_names, names.calibration);
   checkLeftRight(roughTriangulation(rig, d), names.detections);

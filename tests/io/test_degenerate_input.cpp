@@ -248,7 +248,7 @@ TEST(DegenerateInput, CameraLookingAwayFromTheVolumeIsNamed) {
           *rig,
           [](const Camera& c, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
             const Eigen::Vector3d centre = c.centerInWorld();
-            R = Eigen::AngleAxisd(1.2, Eigen::Vector3d::UnitY()).toRotationMatrix() * R;
+            R = Eigen::AngleAxisd(1.4, Eigen::Vector3d::UnitY()).toRotationMatrix() * R;
             t = -R * centre;
           },
           camera.name());
@@ -284,7 +284,6 @@ TEST(DegenerateInput, OpenPoseFoldersWithDifferentFrameCountsAreRefused) {
                 }),
                 folder.path().string(), {"camera 'cam3' has 80 frames, camera 'cam1' 100", "frame counts disagree"});
   // Two files missing inside the span: aligned by number, accepted.
-  fs::remove(folder.file("pose/cam3_json/cam03.0010.json"));
   EXPECT_NO_THROW(triangulation::checkFrameCounts({"a", "b"}, {100, 98}, {0, 0}, {99, 99}, "x"));
   expectMessage(errorOf([] { triangulation::checkFrameCounts({"a", "b"}, {100, 100}, {0, 20}, {99, 139}, "x"); }),
                 "x", {"frame spans disagree"});

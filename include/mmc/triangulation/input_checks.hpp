@@ -49,11 +49,22 @@
 #include <cstdlib>
 #include <limits>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace mmc::triangulation {
+
+namespace detail {
+/// A number for a message: 4 significant digits ("0.9", "25", "3303", "0.0031"; "nan", "inf").
+inline std::string num(double x) {
+  std::ostringstream out;
+  out.precision(4);
+  out << x;
+  return out.str();
+}
+}  // namespace detail
 
 /// A camera farther than this from the rig's centre (mean of the optical centres) is a calibration in mm (m).
 inline constexpr double kMaxRigRadius = 100.0;
@@ -80,9 +91,9 @@ inline void checkDetectionValues(const Detections& d, const std::string& where) 
       for (int k = 0; k < d.numKeypoints(); ++k) {
         const double u = d.u(f, c, k), v = d.v(f, c, k), w = d.confidence(f, c, k);
         check(std::isfinite(w) && w >= 0.0, where, "camera '", d.camera_names[c], "', keypoint '",
-              d.keypoint_names[k], "', frame ", f, ": confidence ", w, " (expected a finite number >= 0)");
+              d.keypoint_names[k], "', frame ", f, ": confidence ", detail::num(w), " (expected a finite number >= 0)");
         check(w == 0.0 || (std::isfinite(u) && std::isfinite(v)), where, "camera '", d.camera_names[c],
-              "', keypoint '", d.keypoint_names[k], "', frame ", f, ": pixel (", u, ", ", v, ") with confidence ", w,
+              "', keypoint '", d.keypoint_names[k], "', frame ", f, ": pixel (", detail::num(u), ", ", detail::num(v), ") with confidence ", detail::num(w),
               " (expected finite pixels, or NaN, NaN with confidence 0 for a missing detection)");
       }
 }
@@ -139,12 +150,12 @@ inline void checkRigScale(const CameraRig& rig, const std::vector<std::string>& 
   double span = 0.0;
   for (const Camera* a : cameras) {
     const double radius = (a->centerInWorld() - centre).norm();
-    check(radius <= kMaxRigRadius, where, "camera '", a->name(), "' is ", radius,
+    check(radius <= kMaxRigRadius, where, "camera '", a->name(), "' is ", detail::num(radius),
           " m from the centre of the rig: a calibration in millimetres? (expected metres, within ", kMaxRigRadius,
           " m)");
     for (const Camera* b : cameras) span = std::max(span, (a->centerInWorld() - b->centerInWorld()).norm());
   }
-  check(cameras.size() < 2 || span >= kMinRigSpan, where, "all ", cameras.size(), " cameras are within ", span,
+  check(cameras.size() < 2 || span >= kMinRigSpan, where, "all ", cameras.size(), " cameras are within ", detail::num(span),
         " m of each other: a calibration in kilometres, or millimetres divided twice? (expected metres; camera "
         "rigs are more than ",
         kMinRigSpan, " m across)");
@@ -183,14 +194,16 @@ inline void checkCamerasSeeVolume(const CameraRig& rig, const std::vector<std::s
     const Camera& camera = *cameras[i];
     const Eigen::Vector3d p = camera.rotation() * *centre + camera.translation();
     check(p.z() > 0.0, where, "camera '", camera.name(), "' looks away from the capture volume: its centre (",
-          centre->x(), ", ", centre->y(), ", ", centre->z(), ") m, where the other cameras look, is ", -p.z(),
+          detail::num(centre->x()), ", ", detail::num(centre->y()), ", ", detail::num(centre->z()),
+          ") m, where the other cameras look, is ", detail::num(-p.z()),
           " m behind it (a rotation inverted, or world_from_camera written as camera_from_world?)");
     const CameraIntrinsics& K = camera.intrinsics();
     const double u = K.fx * p.x() / p.z() + K.cx, v = K.fy * p.y() / p.z() + K.cy;
     const double mu = kVolumeImageMargin * camera.width(), mv = kVolumeImageMargin * camera.height();
     check(u > -mu && u < camera.width() + mu && v > -mv && v < camera.height() + mv, where, "camera '", camera.name(),
-          "' does not see the capture volume: its centre (", centre->x(), ", ", centre->y(), ", ", centre->z(),
-          ") m, where the other cameras look, projects to (", u, ", ", v, ") px, outside its ", camera.width(), " x ",
+          "' does not see the capture volume: its centre (", detail::num(centre->x()), ", ",
+          detail::num(centre->y()), ", ", detail::num(centre->z()), ") m, where the other cameras look, projects to (",
+          detail::num(u), ", ", detail::num(v), ") px, outside its ", camera.width(), " x ",
           camera.height(), " image (a wrong rotation?)");
   }
 }
@@ -241,8 +254,8 @@ inline double checkFrameRates(const std::vector<std::string>& names, const std::
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double median = sorted[sorted.size() / 2];
   for (std::size_t c = 0; c < names.size(); ++c)
-    check(std::abs(rates[c] - median) <= 0.01 * median, where, "camera '", names[c], "' runs at ", rates[c],
-          " fps, the others at ", median, " fps: the cameras' frame rates disagree (expected one rate, within 1 %)");
+    check(std::abs(rates[c] - median) <= 0.01 * median, where, "camera '", names[c], "' runs at ", detail::num(rates[c]),
+          " fps, the others at ", detail::num(median), " fps: the cameras' frame rates disagree (expected one rate, within 1 %)");
   return median;
 }
 
@@ -427,7 +440,7 @@ inline constexpr double kMinForwardLength = 0.03;
 
 /// A wrong vertical axis (see the top of this file): one mmc::Error naming `where`, the direction found and what was
 /// expected. For trajectories in mmc's world frame (Z up), e.g. a .trc as read.
-inline void checkVerticalAxis(const MarkerTrajectories& m, const std::string& where,
+inline void checkVerticalAxis(const MarkerTrajectories& /*trajectories*/, const std::string& where,
                               const BodyOrientation& o) {
   static const char* const kAxes[3] = {"X", "Y", "Z"};
   auto hint = [](int axis, bool negative) {
@@ -439,14 +452,15 @@ inline void checkVerticalAxis(const MarkerTrajectories& m, const std::string& wh
     const Eigen::Vector3d& u = *o.up;
     int axis = 0;
     u.cwiseAbs().maxCoeff(&axis);
-    check(u.z() >= 0.5, where, "the body's up direction (feet to head) is (", u.x(), ", ", u.y(), ", ", u.z(),
+    check(u.z() >= 0.5, where, "the body's up direction (feet to head) is (", detail::num(u.x()), ", ",
+          detail::num(u.y()), ", ", detail::num(u.z()),
           "), along ", u(axis) < 0 ? "-" : "+", kAxes[axis], ", not +Z", hint(axis, u(axis) < 0),
           " (expected Z up, within 60 degrees)");
   } else {
     int axis = 0;
     o.extent.maxCoeff(&axis);
-    check(axis == 2 || o.extent.z() * 1.5 >= o.extent(axis), where, "the body is ", o.extent(axis), " m tall along ",
-          kAxes[axis], " but ", o.extent.z(), " m along Z (median per-frame extents)", hint(axis, false),
+    check(axis == 2 || o.extent.z() * 1.5 >= o.extent(axis), where, "the body is ", detail::num(o.extent(axis)),
+          " m tall along ", kAxes[axis], " but ", detail::num(o.extent.z()), " m along Z (median per-frame extents)", hint(axis, false),
           " (expected Z up)");
   }
 }
@@ -468,7 +482,7 @@ inline void checkLeftRight(const MarkerTrajectories& m, const std::string& where
   }
   if (counted >= 3 && mirrored >= 0.8 * counted) {
     throw Error(where, str("left and right keypoints swapped for the whole trial? '", m.marker_names[widest->left],
-                           "' is ", -widest->lateral, " m to the right of '", m.marker_names[widest->right], "' (",
+                           "' is ", detail::num(-widest->lateral), " m to the right of '", m.marker_names[widest->right], "' (",
                            mirrored, " of ", counted, " left/right pairs mirrored; left = up x forward, up from the "
                            "feet to the head, forward from the heels to the toes; expected left keypoints on the "
                            "left)"));

@@ -46,8 +46,9 @@ const std::vector<std::string> kYUpTrcFiles = {
     kData + "pose2sim-demo/session_a948c20/Pose2Sim/S00_Demo_Session/S00_P00_SingleParticipant/"
             "S00_P00_T01_BalancingTrial/pose-3d/S00_P00_T01_BalancingTrial_0-100_filt_butterworth_LSTM.trc",
     kData + "opensim-rajagopal-walk/OpenSim/Examples/Moco/example3DWalking/markers_walk.trc",
-    kData + "c3d-walking/OpenSim/Common/Test/std_walking2_markers.trc",
 };
+/// A Z-up real file: OpenSim's walking2 markers, the C3D's lab frame (read as Y-up its body's up is -Y).
+const std::string kZUpTrcFile = kData + "c3d-walking/OpenSim/Common/Test/std_walking2_markers.trc";
 
 /// The error `f` throws (fails the test when it throws none or another type).
 std::string errorOf(const std::function<void()>& f) {
@@ -119,6 +120,28 @@ CameraRig transformed(const CameraRig& rig, const std::function<void(const Camer
   return CameraRig(std::move(cameras));
 }
 
+/// The camera of `d` with the most detections of confidence > 0.5, and whether camera `c` has any.
+int busiestCamera(const Detections& d) {
+  int best = 0;
+  long most = -1;
+  for (int c = 0; c < d.numCameras(); ++c) {
+    long n = 0;
+    for (int f = 0; f < d.frames; ++f)
+      for (int k = 0; k < d.numKeypoints(); ++k) n += d.confidence(f, c, k) > 0.5;
+    if (n > most) {
+      most = n;
+      best = c;
+    }
+  }
+  return best;
+}
+bool detects(const Detections& d, int c) {
+  for (int f = 0; f < d.frames; ++f)
+    for (int k = 0; k < d.numKeypoints(); ++k)
+      if (d.confidence(f, c, k) > 0.5) return true;
+  return false;
+}
+
 /// The keypoint names with left and right exchanged (a detector that swaps them for a whole trial): each left
 /// name trades places with the right name of the same base.
 std::vector<std::string> swappedNames(const std::vector<std::string>& names) {
@@ -148,6 +171,7 @@ TEST(DegenerateInput, GoodDataPassesEveryCheck) {
     yup.axes = io::TrcAxes::kOpenSimYUp;
     EXPECT_NO_THROW(io::readTrcChecked(file, yup)) << file;
   }
+  EXPECT_NO_THROW(io::readTrcChecked(kZUpTrcFile));
 }
 
 // --- non-finite pixels ---------------------------------------------------------------------------------------------
@@ -191,18 +215,19 @@ TEST(DegenerateInput, AllConfidencesZeroIsAnErrorAndAKeypointNeverDetectedIsRepo
 
 TEST(DegenerateInput, OneCameraIsRefusedSayingTwoAreNeeded) {
   const Detections& all = synthetic().detections;
-  Detections one(all.frames, {all.camera_names[2]}, all.keypoint_names, all.fps);
-  for (int f = 0; f < all.frames; ++f) one.view(f, 0) = all.view(f, 2);
+  const int busiest = busiestCamera(all);
+  Detections one(all.frames, {all.camera_names[busiest]}, all.keypoint_names, all.fps);
+  for (int f = 0; f < all.frames; ++f) one.view(f, 0) = all.view(f, busiest);
   expectMessage(errorOf([&] { triangulation::triangulate(synthetic().rig, one); }), "triangulate: detections",
-                {"1 camera ('" + all.camera_names[2] + "')", "needs at least two cameras"});
+                {"1 camera ('" + all.camera_names[busiest] + "')", "needs at least two cameras"});
   // Ten cameras, but only one detected anything.
   Detections d = all;
   for (int f = 0; f < d.frames; ++f)
     for (int c = 0; c < d.numCameras(); ++c)
-      if (c != 4)
+      if (c != busiest)
         for (int k = 0; k < d.numKeypoints(); ++k) d.set(f, c, k, Detections::kMissing, Detections::kMissing, 0.0);
   expectMessage(errorOf([&] { checkTriangulationInput(synthetic().rig, d); }), "detections",
-                {"only 1 of 10 cameras ('" + d.camera_names[4] + "')", "at least two cameras with detections"});
+                {"only 1 of 10 cameras ('" + d.camera_names[busiest] + "')", "at least two cameras with detections"});
   expectMessage(errorOf([&] { trajectory::reconstruct(synthetic().rig, d, synthetic().keypoints); }),
                 "reconstruct: detections", {"only 1 of 10 cameras"});
 }
@@ -237,28 +262,38 @@ void turnAround(const Camera& c, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
 }
 
 TEST(DegenerateInput, CameraLookingAwayFromTheVolumeIsNamed) {
-  for (const CameraRig* rig : {&synthetic().rig, &pose2simRig()}) {
-    EXPECT_NO_THROW(triangulation::checkCamerasSeeVolume(*rig, {}, "c.toml"));
-    for (const Camera& camera : *rig) {
-      const CameraRig turned = transformed(*rig, turnAround, camera.name());
-      expectMessage(errorOf([&] { triangulation::checkCamerasSeeVolume(turned, {}, "c.toml"); }), "c.toml",
-                    {"camera '" + camera.name() + "' looks away from the capture volume", "behind it"});
-      // Turned by 90 degrees about its vertical axis: in front, but far outside the image.
+  const std::vector<std::pair<const CameraRig*, const Detections*>> sessions = {
+      {&synthetic().rig, &synthetic().detections}, {&pose2simRig(), &pose2simStatic()}};
+  int checked = 0;
+  for (const auto& [rig, detections] : sessions) {
+    EXPECT_NO_THROW(triangulation::checkCamerasSeeVolume(*rig, *detections, "c.toml"));
+    for (int c = 0; c < detections->numCameras(); ++c) {
+      if (!detects(*detections, c)) continue;  // nothing to judge it by
+      ++checked;
+      const std::string name = detections->camera_names[c];
+      const CameraRig turned = transformed(*rig, turnAround, name);
+      expectMessage(errorOf([&] { triangulation::checkCamerasSeeVolume(turned, *detections, "c.toml"); }), "c.toml",
+                    {"camera '" + name + "' looks away from the subject", "behind it"});
+      // Turned by 80 degrees about its vertical axis: the subject is far outside the image, or behind it.
       const CameraRig sideways = transformed(
           *rig,
-          [](const Camera& c, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
-            const Eigen::Vector3d centre = c.centerInWorld();
+          [](const Camera& camera, Eigen::Matrix3d& R, Eigen::Vector3d& t) {
+            const Eigen::Vector3d centre = camera.centerInWorld();
             R = Eigen::AngleAxisd(1.4, Eigen::Vector3d::UnitY()).toRotationMatrix() * R;
             t = -R * centre;
           },
-          camera.name());
-      expectMessage(errorOf([&] { triangulation::checkCamerasSeeVolume(sideways, {}, "c.toml"); }), "c.toml",
-                    {"camera '" + camera.name() + "'"});
+          name);
+      expectMessage(errorOf([&] { triangulation::checkCamerasSeeVolume(sideways, *detections, "c.toml"); }), "c.toml",
+                    {"camera '" + name + "'"});
     }
   }
-  const CameraRig turned = transformed(synthetic().rig, turnAround, synthetic().rig[0].name());
+  std::cout << checked << " cameras turned around and sideways\n";
+  EXPECT_GE(checked, 6);
+  const int busiest = busiestCamera(synthetic().detections);
+  const std::string name = synthetic().detections.camera_names[busiest];
+  const CameraRig turned = transformed(synthetic().rig, turnAround, name);
   expectMessage(errorOf([&] { triangulation::triangulate(turned, synthetic().detections); }),
-                "triangulate: calibration", {"camera '" + synthetic().rig[0].name() + "' looks away"});
+                "triangulate: calibration", {"camera '" + name + "' looks away"});
 }
 
 // --- frame counts and rates ----------------------------------------------------------------------------------------
@@ -318,7 +353,18 @@ TEST(DegenerateInput, YUpTrcReadAsZUpIsRefusedOnEveryRealFile) {
     expectMessage(errorOf([&] { io::checkTrcTrial(wrong, file); }), file,
                   {"along +Y, not +Z", "a Y-up (OpenSim) file read as Z-up?"});
   }
-  // A Z-up file (the synthetic truth) read as Y-up.
+  // Z-up files read as Y-up: OpenSim's walking2 markers and the synthetic truth.
+  {
+    io::TrcReadOptions yup;
+    yup.axes = io::TrcAxes::kOpenSimYUp;
+    const triangulation::BodyOrientation o = triangulation::bodyOrientation(io::readTrc(kZUpTrcFile));
+    ASSERT_TRUE(o.up);
+    std::cout << fs::path(kZUpTrcFile).filename().string() << " (Z up): up (" << o.up->transpose() << "), extents ("
+              << o.extent.transpose() << ") m, forward " << o.forward_length << " m\n";
+    EXPECT_GT(o.up->z(), 0.9);
+    expectMessage(errorOf([&] { io::readTrcChecked(kZUpTrcFile, yup); }), kZUpTrcFile,
+                  {"along -Y, not +Z", "a Z-up file read as Y-up?"});
+  }
   const test::TemporaryFolder folder("mmc_degenerate_");
   const fs::path truth = folder.file("truth.trc");
   io::writeTrc(truth, synthetic().truth);
@@ -344,7 +390,7 @@ TEST(DegenerateInput, YUpTrcReadAsZUpIsRefusedOnEveryRealFile) {
 
 TEST(DegenerateInput, LeftRightSwappedForTheWholeTrialIsRefused) {
   // The true keypoints, and the real Y-up files read correctly, with their left/right names exchanged.
-  std::vector<MarkerTrajectories> trials = {synthetic().truth};
+  std::vector<MarkerTrajectories> trials = {synthetic().truth, io::readTrc(kZUpTrcFile)};
   for (const std::string& file : kYUpTrcFiles) {
     io::TrcReadOptions yup;
     yup.axes = io::TrcAxes::kOpenSimYUp;

@@ -56,7 +56,7 @@ TEST(DegenerateTools, TriangulateAndReconstructRefuseDegenerateSessionsWithOneLi
   for (auto [command, name] : {std::pair<CommandFunction, std::string>{runTriangulate, "mmc triangulate"},
                                {runReconstruct, "mmc reconstruct"}}) {
     const Result good = run(command, {name, "--calibration", calibration, "--keypoints", keypoints, "--method",
-                                      name == "mmc triangulate" ? "robust" : "robust", "--out", out.string()});
+                                      "robust", "--out", out.string()});
     ASSERT_EQ(good.code, 0) << good.err;
     EXPECT_EQ(good.err.find("note:"), std::string::npos) << good.err;
     EXPECT_TRUE(fs::exists(out));
@@ -80,8 +80,8 @@ TEST(DegenerateTools, TriangulateAndReconstructRefuseDegenerateSessionsWithOneLi
   for (std::size_t i = 2; i < zero.values.size(); i += 3) zero.values[i] = 0.0;
   const std::string zero_file = writeDetections("zero.npz", zero);
   // One camera.
-  Detections one(good.frames, {good.camera_names[0]}, good.keypoint_names, good.fps);
-  for (int f = 0; f < good.frames; ++f) one.view(f, 0) = good.view(f, 0);
+  Detections one(good.frames, {good.camera_names[1]}, good.keypoint_names, good.fps);
+  for (int f = 0; f < good.frames; ++f) one.view(f, 0) = good.view(f, 1);
   const std::string one_file = writeDetections("one.npz", one);
   // Left and right swapped by the detector in every view (the names of each pair exchanged).
   Detections swapped = good;
@@ -94,13 +94,25 @@ TEST(DegenerateTools, TriangulateAndReconstructRefuseDegenerateSessionsWithOneLi
   }
   const std::string swapped_file = writeDetections("swapped.npz", swapped);
   // A calibration in kilometres, and one with a camera turned around.
+  // The camera turned around is the one that detected the most (a camera must see the subject to be judged).
+  std::string turned_name;
+  long most = -1;
+  for (int c = 0; c < good.numCameras(); ++c) {
+    long n = 0;
+    for (int f = 0; f < good.frames; ++f)
+      for (int k = 0; k < good.numKeypoints(); ++k) n += good.confidence(f, c, k) > 0.5;
+    if (n > most) {
+      most = n;
+      turned_name = good.camera_names[c];
+    }
+  }
   std::vector<Camera> km_cameras, turned_cameras;
   for (const Camera& c : rig) {
     km_cameras.emplace_back(c.name(), c.width(), c.height(), c.kind(), c.intrinsics(), c.distortion(), c.rotation(),
                             c.translation() / 1000.0);
     Eigen::Matrix3d R = c.rotation();
     Eigen::Vector3d t = c.translation();
-    if (turned_cameras.empty()) {
+    if (c.name() == turned_name) {
       R = Eigen::Vector3d(-1.0, 1.0, -1.0).asDiagonal() * R;
       t = -R * c.centerInWorld();
     }
@@ -125,7 +137,7 @@ TEST(DegenerateTools, TriangulateAndReconstructRefuseDegenerateSessionsWithOneLi
     expectRefused(command, name, {"--calibration", km, "--keypoints", keypoints}, out, km,
                   {"a calibration in kilometres"});
     expectRefused(command, name, {"--calibration", turned, "--keypoints", keypoints}, out, turned,
-                  {"camera '" + rig[0].name() + "' looks away from the capture volume"});
+                  {"camera '" + turned_name + "' looks away from the subject"});
   }
 }
 

@@ -15,9 +15,11 @@
 //    millimetres read as metres: a 3 m rig becomes 3 km), or all cameras within kMinRigSpan (2 cm) of each other (a
 //    calibration in metres read as kilometres, or millimetres divided twice: a 3 m rig becomes 3 mm). Real rigs are
 //    0.3-30 m across, so both thresholds leave a factor of ~15 to real rigs and catch a factor of 1000 wrong;
-//  - cameras that do not see the capture volume: the volume's centre, the point nearest to the optical axes of the
-//    other cameras (least squares), is behind the camera or projects more than half an image outside its image
-//    (e.g. a rotation inverted, or a camera_from_world written as world_from_camera);
+//  - cameras that do not see the capture volume: at every sampled frame where the camera detected the subject, the
+//    subject's centroid as the other cameras triangulate it is behind the camera or more than half an image outside
+//    its image (e.g. a rotation inverted, or a camera_from_world written as world_from_camera). A rig-only rule (the
+//    point nearest to the other cameras' optical axes) was tried first and refused the synthetic walkway rig, whose
+//    cameras look at different parts of a 10 m walkway;
 //  - frame counts that disagree between cameras (checkFrameCounts: OpenPose folders whose file counts or frame
 //    number spans differ by more than max(2 frames, 2 %)), and rates (checkFrameRates: per-camera timestamps whose
 //    median periods differ by more than 1 %);
@@ -70,7 +72,7 @@ inline std::string num(double x) {
 inline constexpr double kMaxRigRadius = 100.0;
 /// All cameras within this of each other (largest distance between optical centres) is a rig shrunk 1000x (m).
 inline constexpr double kMinRigSpan = 0.02;
-/// The volume centre may project this many image sizes outside the image before a camera "does not see" it.
+/// The subject may project this many image sizes outside a camera's image before the camera "does not see" it.
 inline constexpr double kVolumeImageMargin = 0.5;
 
 /// The names the checks put in their messages: the calibration file and the keypoint file or folder.
@@ -161,50 +163,93 @@ inline void checkRigScale(const CameraRig& rig, const std::vector<std::string>& 
         kMinRigSpan, " m across)");
 }
 
-/// The point nearest (least squares) to the optical axes of `cameras` except `skip`, if they determine one.
-inline std::optional<Eigen::Vector3d> volumeCentre(const std::vector<const Camera*>& cameras, int skip = -1) {
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  int used = 0;
-  for (int i = 0; i < static_cast<int>(cameras.size()); ++i) {
-    if (i == skip) continue;
-    const Eigen::Vector3d axis = cameras[i]->rotation().row(2).transpose();  // the optical axis in the world
-    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - axis * axis.transpose();
-    A += P;
-    b += P * cameras[i]->centerInWorld();
-    ++used;
-  }
-  if (used < 2) return std::nullopt;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(A);
-  if (!(eigen.eigenvalues()(0) > 0.05 * used)) return std::nullopt;  // (nearly) parallel axes: no intersection
-  return Eigen::Vector3d(A.ldlt().solve(b));
+/// Frames of `d` sampled evenly for the rough pre-solve triangulations: up to `max_frames`.
+inline std::vector<int> sampledFrames(const Detections& d, int max_frames = 60) {
+  const int n = std::min(d.frames, max_frames);
+  std::vector<int> frames;
+  for (int i = 0; i < n; ++i)
+    frames.push_back(n > 1 ? static_cast<int>(static_cast<long long>(i) * (d.frames - 1) / (n - 1)) : 0);
+  return frames;
 }
 
-/// Cameras that do not see the capture volume: the centre of the volume the other cameras look at (volumeCentre())
-/// is behind the camera or projects more than kVolumeImageMargin image sizes outside its image. Needs three cameras
-/// (with two, each camera's check rests on the other alone, and an inverted one is found only if the centre of both
-/// is in front of the other). `names` selects cameras (all when empty).
-inline void checkCamerasSeeVolume(const CameraRig& rig, const std::vector<std::string>& names,
-                                  const std::string& where) {
-  const std::vector<const Camera*> cameras = camerasNamed(rig, names);
-  const int n = static_cast<int>(cameras.size());
+/// The views of frame `f` the rough triangulations use: confidence > 0.5, undistorted; cameras x keypoints.
+inline std::vector<ViewObservation> roughViews(const std::vector<const Camera*>& cameras, const Detections& d, int f) {
+  std::vector<ViewObservation> views(cameras.size() * static_cast<std::size_t>(d.numKeypoints()));
+  for (std::size_t c = 0; c < cameras.size(); ++c)
+    for (int k = 0; k < d.numKeypoints(); ++k) {
+      const int ci = static_cast<int>(c);
+      if (d.confidence(f, ci, k) > 0.5)
+        views[c * d.numKeypoints() + k] =
+            undistortObservation(*cameras[c], d.u(f, ci, k), d.v(f, ci, k), d.confidence(f, ci, k));
+    }
+  return views;
+}
+
+/// Cameras that do not see the subject where they detect it: at every sampled frame (sampledFrames()) at which
+/// camera i detected the subject (a confidence > 0.5), the centroid of the subject's keypoints as the *other* cameras
+/// triangulate them (DLT; all cameras when there are only two) is behind camera i or projects more than
+/// kVolumeImageMargin image sizes outside its image. Catches a rotation inverted, a camera_from_world written as
+/// world_from_camera, a camera's calibration swapped with another's. Frames without such a centroid do not count;
+/// a camera with none passes (checkCameraCount() covers cameras that detect nothing).
+inline void checkCamerasSeeVolume(const CameraRig& rig, const Detections& d, const std::string& where) {
+  const std::vector<const Camera*> cameras = camerasNamed(rig, d.camera_names);
+  const int n = static_cast<int>(cameras.size()), K = d.numKeypoints();
+  if (n < 2) return;
+  std::vector<ProjectionMatrix> projections;
+  for (const Camera* camera : cameras) projections.push_back(camera->projectionMatrix());
+  const std::vector<int> frames = sampledFrames(d);
+  std::vector<std::vector<ViewObservation>> views;
+  for (int f : frames) views.push_back(roughViews(cameras, d, f));
+  std::vector<ViewObservation> point(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) {
-    const std::optional<Eigen::Vector3d> centre = volumeCentre(cameras, n >= 3 ? i : -1);
-    if (!centre) continue;
     const Camera& camera = *cameras[i];
-    const Eigen::Vector3d p = camera.rotation() * *centre + camera.translation();
-    check(p.z() > 0.0, where, "camera '", camera.name(), "' looks away from the capture volume: its centre (",
-          detail::num(centre->x()), ", ", detail::num(centre->y()), ", ", detail::num(centre->z()),
-          ") m, where the other cameras look, is ", detail::num(-p.z()),
-          " m behind it (a rotation inverted, or world_from_camera written as camera_from_world?)");
-    const CameraIntrinsics& K = camera.intrinsics();
-    const double u = K.fx * p.x() / p.z() + K.cx, v = K.fy * p.y() / p.z() + K.cy;
-    const double mu = kVolumeImageMargin * camera.width(), mv = kVolumeImageMargin * camera.height();
-    check(u > -mu && u < camera.width() + mu && v > -mv && v < camera.height() + mv, where, "camera '", camera.name(),
-          "' does not see the capture volume: its centre (", detail::num(centre->x()), ", ",
-          detail::num(centre->y()), ", ", detail::num(centre->z()), ") m, where the other cameras look, projects to (",
-          detail::num(u), ", ", detail::num(v), ") px, outside its ", camera.width(), " x ",
-          camera.height(), " image (a wrong rotation?)");
+    int judged = 0, behind = 0, example_frame = -1;
+    Eigen::Vector3d example_p = Eigen::Vector3d::Zero();
+    bool seen = false;
+    for (std::size_t s = 0; s < frames.size() && !seen; ++s) {
+      bool detected = false;
+      for (int k = 0; k < K && !detected; ++k) detected = views[s][static_cast<std::size_t>(i) * K + k].weight > 0.0;
+      if (!detected) continue;
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      int points = 0;
+      for (int k = 0; k < K; ++k) {
+        for (int c = 0; c < n; ++c)
+          point[c] = c == i && n >= 3 ? ViewObservation{} : views[s][static_cast<std::size_t>(c) * K + k];
+        const TriangulatedPoint p = triangulateDlt(projections.data(), point.data(), n);
+        if (p.ok() && p.point_in_world.allFinite()) {
+          centroid += p.point_in_world;
+          ++points;
+        }
+      }
+      if (points == 0) continue;
+      centroid /= points;
+      ++judged;
+      const Eigen::Vector3d p = camera.rotation() * centroid + camera.translation();
+      const CameraIntrinsics& K_ = camera.intrinsics();
+      const double u = K_.fx * p.x() / p.z() + K_.cx, v = K_.fy * p.y() / p.z() + K_.cy;
+      const double mu = kVolumeImageMargin * camera.width(), mv = kVolumeImageMargin * camera.height();
+      seen = p.z() > 0.0 && u > -mu && u < camera.width() + mu && v > -mv && v < camera.height() + mv;
+      behind += !(p.z() > 0.0);
+      if (example_frame < 0 || (p.z() <= 0.0 && example_p.z() > 0.0)) {
+        example_frame = frames[s];
+        example_p = p;
+      }
+    }
+    if (seen || judged == 0) continue;
+    if (behind == judged)
+      throw Error(where, str("camera '", camera.name(), "' looks away from the subject: at all ", judged,
+                             " sampled frames where it detected the subject, the subject as the other cameras "
+                             "triangulate it is behind it (", detail::num(-example_p.z()), " m at frame ",
+                             example_frame, "; a rotation inverted, or world_from_camera written as "
+                             "camera_from_world?)"));
+    const CameraIntrinsics& K_ = camera.intrinsics();
+    throw Error(where, str("camera '", camera.name(), "' does not see the subject: at all ", judged,
+                           " sampled frames where it detected the subject, the subject as the other cameras "
+                           "triangulate it is behind it or outside its ", camera.width(), " x ", camera.height(),
+                           " image (at frame ", example_frame, " at (",
+                           detail::num(K_.fx * example_p.x() / example_p.z() + K_.cx), ", ",
+                           detail::num(K_.fy * example_p.y() / example_p.z() + K_.cy),
+                           ") px; a wrong rotation, or another camera's calibration?)"));
   }
 }
 
@@ -503,28 +548,23 @@ inline void checkMarkerOrientation(const MarkerTrajectories& m, const std::strin
   checkLeftRight(m, where, o);
 }
 
-/// Triangulates (confidence-weighted DLT of the views with a confidence > 0.5, no gate) up to `max_frames` evenly
-/// spaced frames of `d` for the left/right check: a rough 3D body, before any solver.
-inline MarkerTrajectories roughTriangulation(const CameraRig& rig, const Detections& d, int max_frames = 60) {
-  std::vector<const Camera*> cameras = camerasNamed(rig, d.camera_names);
+/// Triangulates (confidence-weighted DLT of the views with a confidence > 0.5, no gate) the sampled frames of `d`
+/// (sampledFrames()) for the left/right check: a rough 3D body, before any solver.
+inline MarkerTrajectories roughTriangulation(const CameraRig& rig, const Detections& d) {
+  const std::vector<const Camera*> cameras = camerasNamed(rig, d.camera_names);
   std::vector<ProjectionMatrix> projections;
   for (const Camera* camera : cameras) projections.push_back(camera->projectionMatrix());
-  const int n = std::min(d.frames, max_frames);
-  MarkerTrajectories markers(n, d.keypoint_names, d.fps);
-  std::vector<ViewObservation> views(cameras.size());
-  for (int i = 0; i < n; ++i) {
-    const int f = n > 1 ? static_cast<int>(static_cast<long long>(i) * (d.frames - 1) / (n - 1)) : 0;
+  const std::vector<int> frames = sampledFrames(d);
+  MarkerTrajectories markers(static_cast<int>(frames.size()), d.keypoint_names, d.fps);
+  std::vector<ViewObservation> point(cameras.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const std::vector<ViewObservation> views = roughViews(cameras, d, frames[i]);
     for (int k = 0; k < d.numKeypoints(); ++k) {
-      for (std::size_t c = 0; c < cameras.size(); ++c) {
-        const int ci = static_cast<int>(c);
-        views[c] = d.confidence(f, ci, k) > 0.5 ? undistortObservation(*cameras[c], d.u(f, ci, k), d.v(f, ci, k),
-                                                                       d.confidence(f, ci, k))
-                                                : ViewObservation{};
-      }
-      const TriangulatedPoint point = triangulateDlt(projections.data(), views.data(), static_cast<int>(views.size()));
-      if (point.ok()) {
-        markers.point(i, k) = point.point_in_world;
-        markers.pointConfidence(i, k) = point.confidence;
+      for (std::size_t c = 0; c < cameras.size(); ++c) point[c] = views[c * d.numKeypoints() + k];
+      const TriangulatedPoint p = triangulateDlt(projections.data(), point.data(), static_cast<int>(point.size()));
+      if (p.ok()) {
+        markers.point(static_cast<int>(i), k) = p.point_in_world;
+        markers.pointConfidence(static_cast<int>(i), k) = p.confidence;
       }
     }
   }
@@ -544,11 +584,14 @@ inline InputReport checkTriangulationInput(const CameraRig& rig, const Detection
   for (const std::string& name : d.camera_names)
     check(rig.indexOf(name).has_value(), names.calibration, "no camera '", name, "' (a camera of the detections)");
   check(d.frames >= 1, names.detections, "no frames");
+  check(d.numCameras() >= 2, names.detections, d.numCameras(), " camera",
+        d.numCameras() == 1 ? " ('" + d.camera_names[0] + "')" : std::string("s"),
+        ": triangulation needs at least two cameras");
   checkDetectionValues(d, names.detections);
   checkConfidences(d, names.detections, &report);
   checkCameraCount(d, names.detections);
   checkRigScale(rig, d.camera_names, names.calibration);
-  checkCamerasSeeVolume(rig, d.camera_names, names.calibration);
+  checkCamerasSeeVolume(rig, d, names.calibration);
   checkLeftRight(roughTriangulation(rig, d), names.detections);
   return report;
 }

@@ -47,7 +47,7 @@ void expectRefused(CommandFunction command, const std::string& name, std::vector
 TEST(DegenerateTools, TriangulateAndReconstructRefuseDegenerateSessionsWithOneLineNamingTheFile) {
   const test::TemporaryFolder dir("mmc_degenerate_tools_");
   const std::string session = dir.file("session").string();
-  ASSERT_EQ(run(runSynth, {"mmc synth", "--out", session, "--duration", "1", "--keypoints", "movi87", "--quiet"}).code,
+  ASSERT_EQ(run(runSynth, {"mmc synth", "--out", session, "--duration", "2", "--keypoints", "movi87", "--quiet"}).code,
             0);
   const std::string calibration = session + "/calibration.toml", keypoints = session + "/movi87/keypoints.npz";
   const fs::path out = dir.file("out.trc");

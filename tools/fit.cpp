@@ -11,6 +11,7 @@
 #include <mmc/io/mot.hpp>
 #include <mmc/io/subject_toml.hpp>
 #include <mmc/io/trc.hpp>
+#include <mmc/io/trc_checks.hpp>
 #include <mmc/metrics/model_markers.hpp>
 
 #include <CLI/CLI.hpp>
@@ -128,7 +129,7 @@ std::vector<MarkerTrajectories> readTrials(const FitCommandLine& cl) {
   io::TrcReadOptions trc;
   trc.axes = cl.axes == "opensim" ? io::TrcAxes::kOpenSimYUp : io::TrcAxes::kWorld;
   std::vector<MarkerTrajectories> trials;
-  for (const auto& path : cl.trials) trials.push_back(io::readTrc(path, trc));
+  for (const auto& path : cl.trials) trials.push_back(io::readTrcChecked(path, trc));  // vertical axis, left/right
   return trials;
 }
 

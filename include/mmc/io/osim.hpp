@@ -794,7 +794,7 @@ inline void writeScaledOsim(const std::string& source, const kinematics::Model<d
       if (!fe) continue;
       const std::string tag = fe->Name();
       if (tag == "LinearFunction") {
-        const XMLElement* c = fe->FirstChildElement("coordinates");
+        const XMLElement* c = fe->FirstChildElement("coefficients");
         const std::vector<double> k = c ? numbers(cx, c, 2, "joint '" + name(j) + "'") : std::vector<double>{1.0, 0.0};
         if (k[0] == 1.0 && k[1] == 0.0) continue;  // a degree of freedom
       }

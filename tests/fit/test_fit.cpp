@@ -390,7 +390,11 @@ MarkerTrajectories exactMarkers(const kinematics::Model<double>& model, const Mo
 }
 
 TEST(FitSubject, RecoversScalesOffsetsAndAnglesOfAKnownSubjectFromExactMarkers) {
-  const auto& model = movi();
+  // The toes are locked at 0, where the test motion holds them: with three markers 2.4-4.7 cm ahead of the joint
+  // and their offsets free (+-1.5 cm here), a constant toe angle is absorbed by the offsets; the fit then rests the
+  // toes on a limit and tilts the ankle to make up for it (3.6 deg with the toes free).
+  kinematics::Model<double> model = movi();
+  for (const char* name : {"mtp_angle_r", "mtp_angle_l"}) model.mutableCoordinate(model.findCoordinate(name)).locked = true;
   std::mt19937 rng(11);
   const Subject truth = perturbedSubject(model, rng, 1.08);
   const Motion motion = testMotion(model, 45, 30.0);

@@ -213,7 +213,7 @@ TEST(Osim, ScalesAsOpenSimsScaleTool) {
 
 TEST(Osim, SeedModelAgreesWithTheProjectsRajagopalNeck) {
   // models/rajagopal_neck (URDF + sidecar, body origins moved to the joint centres where the child offset has a
-  // translation, exact knee splines) and the seed .osim it was generated from: the 83 MOVI markers taken from the
+  // translation, exact knee splines) and the seed .osim it was generated from: the 77 MOVI markers taken from the
   // seed sit where the seed's markers sit, at random poses, to 1e-9 m. Pairs are fixed at the default pose.
   const mmc::io::OsimModel seed = mmc::io::readOsim(kSeed);
   const std::string dir = kRoot + "/models/rajagopal_neck/";
@@ -238,7 +238,9 @@ TEST(Osim, SeedModelAgreesWithTheProjectsRajagopalNeck) {
       if ((du.marker_positions.col(i) - ds.marker_positions.col(k)).norm() < 1e-9 &&
           urdf.bodyName(urdf.marker(i).body) == seed.model.bodyName(seed.model.marker(k).body))
         pairs.emplace_back(i, k);
-  EXPECT_EQ(pairs.size(), 83u);  // 87 MOVI markers, 4 of them added by the project (lhan, lwri, rhan, rwri)
+  // 87 MOVI markers: 4 added by the project (lhan, lwri, rhan, rwri) and 6 toe keypoints the project attaches to
+  // the toes instead of the seed's calcaneus (the same place at the default pose, see models/rajagopal_neck/README).
+  EXPECT_EQ(pairs.size(), 77u);
   std::mt19937 rng(42);
   double worst_marker = 0.0, worst_rotation = 0.0;
   for (int trial = 0; trial < 20; ++trial) {

@@ -734,8 +734,19 @@ def build_movi_markers(seed, movi_names):
         seed_name = movi_seed_name(name)
         if seed_name in seed.marker_by_name:
             m = seed.marker_by_name[seed_name]
-            markers.append(Marker(name, m["body"], m["location"], kind_from_fixed(m["fixed"]),
-                                  source="seed marker " + seed_name))
+            body, loc, note = m["body"], m["location"], "seed marker " + seed_name
+            if body.startswith("calcn_"):
+                # The seed fixes its toe keypoints (big toe, fourth toe, foot) to the calcaneus, ahead of the
+                # metatarsophalangeal joint: a point there sinks under the floor as soon as the toes bend (the heel
+                # rises over the ball in late stance). On a foot, those points move with the toes (SMPL, which the
+                # MOVI markers come from, skins them to its toe joint): they move to the toes body, at the same place
+                # at the all-zero pose.
+                toes = "toes_" + body[-1]
+                mtp = reexpress(seed, (0.0, 0.0, 0.0), toes, body)
+                if loc[0] > mtp[0]:
+                    loc, body = tuple(round(v, 10) for v in reexpress(seed, loc, body, toes)), toes
+                    note += " (moved from %s to %s: ahead of the mtp joint)" % (m["body"], toes)
+            markers.append(Marker(name, body, loc, kind_from_fixed(m["fixed"]), source=note))
             used.add(seed_name)
             continue
         side = name[0]
@@ -1476,6 +1487,12 @@ def make_readme(ctx):
       "'Right ' -> 'R', 'Left ' -> 'L', 'Little' -> 'Small', 'Pelvis' -> 'CHip', spaces removed). So "
       "rhee = RHeel, rtoe = RBigToe, pelv = CHip, thor = Neck (the seed's `sternum` is the MOVI surface marker "
       "`sternum`), rsho = RShoulder (on the torso), rfoo = RFoot, and so on.")
+    w("- Toe keypoints on the toes: the seed fixes ltoe/rtoe (big toe), lfourthtoe/rfourthtoe and lfoo/rfoo to the "
+      "calcaneus, 2.4-4.7 cm ahead of the metatarsophalangeal joint, where they sink up to 1 cm under the floor as "
+      "soon as the toes bend in late stance. A real foot's toe points move with the toes (SMPL, which the MOVI "
+      "markers come from, skins them to its toe joint), so `markers_movi87.toml` attaches these six to `toes_l` / "
+      "`toes_r`, at the same place at the all-zero pose. They differ from the seed's only when mtp_angle is not 0; "
+      "with them, the mtp coordinate is observed by the MOVI set.")
     w("- The marker kind: nimblephysics' OpenSim parser (the seed's fitter, AddBiomechanics' engine) puts markers "
       "with `<fixed>true</fixed>` in its anatomical list and the others in its tracking list; the same rule here.")
     w("- `%s` is only compared (seed listed first): %s. Everything else kinematic and inertial is equal."

@@ -137,6 +137,18 @@ struct WalkPath {
   double heading() const { return std::atan2(end.y() - start.y(), end.x() - start.x()); }
 };
 
+/// How the generator's solves went (see generateWalk()): each part reports whether it reached its tolerance.
+struct GaitSolveReport {
+  int step_iterations = 0;      ///< Newton / Broyden iterations of the step solve, over all its rounds
+  int step_rounds = 0;          ///< step solves run (1 + one per clearance round that changed the circumduction)
+  int walk_simulations = 0;     ///< walks simulated (every evaluation of the step residual is one or more)
+  double step_residual = 0.0;   ///< m, largest |stride, width, step difference - request| after the last solve
+  bool step_converged = false;  ///< step_residual below the solve's tolerance (2e-4 m)
+  double landing_gap = 0.0;     ///< m, largest |swing-foot height at its planned strike| after the last closure
+  bool landing_converged = false;
+  int clearance_rounds = 0;     ///< rounds that raised circumduction for toe clearance
+};
+
 /// A generated walk: the model's coordinates at `fps`, the footfalls (world frame), and what was asked for and
 /// what came out (measured on the walk's steady state).
 struct Walk {
@@ -159,6 +171,7 @@ struct Walk {
   /// time (the foot is then pulled down over the loading response and slides by up to a few cm). 0 in the tested
   /// range of 0.6-1.4 m/s; some subjects below 0.6 m/s.
   int forced_heel_strikes = 0;
+  GaitSolveReport solve;  ///< how the solves went
 };
 
 /// Largest error (m) of a generated walk's steady-state step lengths and step width (against the requested stride,
@@ -1096,7 +1109,8 @@ inline std::vector<Footfall> footfallsOf(const Walker& walker) {
   return result;
 }
 
-/// Steady-state spatial parameters of footfalls (heel strike at t >= t_from): the direction of progression d (the
+/// Steady-state spatial parameters of footfalls (strides and steps whose earlier heel strike is at t >= t_from; the
+/// walker's first footfall is where it was placed, not where a foot landed): the direction of progression d (the
 /// mean stride vector, unit), mean stride length, mean step length per side along d (the side's heel ahead of the
 /// previous contralateral heel), and the mean step width, the lateral distance between successive heels (across d).
 struct StepSummary {
@@ -1109,7 +1123,7 @@ inline StepSummary summarizeSteps(const std::vector<Footfall>& footfalls, double
   Eigen::Vector2d direction_sum = Eigen::Vector2d::Zero();
   double stride_sum = 0.0;
   for (std::size_t i = 2; i < footfalls.size(); ++i) {
-    if (footfalls[i].heel_strike_time < t_from || footfalls[i - 2].side != footfalls[i].side) continue;
+    if (footfalls[i - 2].heel_strike_time < t_from || footfalls[i - 2].side != footfalls[i].side) continue;
     const Eigen::Vector2d d = (footfalls[i].heel - footfalls[i - 2].heel).head<2>();
     direction_sum += d;
     stride_sum += d.norm();
@@ -1122,7 +1136,7 @@ inline StepSummary summarizeSteps(const std::vector<Footfall>& footfalls, double
   double step_sum[2] = {0.0, 0.0}, width_sum = 0.0;
   int steps[2] = {0, 0};
   for (std::size_t i = 1; i < footfalls.size(); ++i) {
-    if (footfalls[i].heel_strike_time < t_from || footfalls[i - 1].side == footfalls[i].side) continue;
+    if (footfalls[i - 1].heel_strike_time < t_from || footfalls[i - 1].side == footfalls[i].side) continue;
     const Eigen::Vector2d d = (footfalls[i].heel - footfalls[i - 1].heel).head<2>();
     const int side = static_cast<int>(footfalls[i].side);
     step_sum[side] += d.dot(s.direction);
@@ -1255,6 +1269,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
       parameters.stride_length * (asymmetry_ratio - 1.0) / (asymmetry_ratio + 1.0) *
       (config.affected_side == Side::Right ? 1.0 : -1.0);
 
+  GaitSolveReport report;
   detail::PatternKnobs knobs;
   knobs.amplitude = parameters.stride_length / (cycle.speed * cycle.period) * 1.70 / stature;
   struct Measured {
@@ -1270,6 +1285,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     const detail::GaitPattern pattern(model, cycle, parameters, config, k);
     detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
     walker.simulate(2.3 * T);
+    ++report.walk_simulations;
     std::array<double, 2> strike = {-1.0, -1.0};
     for (const Footfall& f : detail::footfallsOf(walker)) {
       if (f.heel_strike_time < 1.0 * T) continue;
@@ -1285,6 +1301,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     const detail::GaitPattern pattern(model, cycle, parameters, config, k);
     detail::Walker walker(model, feet, group_scales, pattern, config.double_support_blend);
     walker.simulate(3.3 * T);
+    ++report.walk_simulations;
     Measured m;
     const std::vector<Footfall> footfalls = detail::footfallsOf(walker);
     m.steps = detail::summarizeSteps(footfalls, 1.0 * T);
@@ -1350,6 +1367,8 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     }
     k.landing = {landing, landing};
     k.obliquity = obliquity;
+    report.landing_gap = gap.cwiseAbs().maxCoeff();
+    report.landing_converged = report.landing_gap <= 2e-5;
     return k;
   };
 
@@ -1370,9 +1389,10 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   // otherwise make a healthy walk's steps differ by a few per cent. Every evaluation prepares the knobs afresh (the
   // corrections and the vertical closure depend on the amplitude: with them frozen, the finite-difference Jacobian
   // can have the wrong sign). Newton steps with a forward-difference Jacobian, then Broyden updates of it (Broyden
-  // 1965, the "good" update), limited in size and halved while they make the residual worse; the Jacobian is
-  // recomputed when a step fails. Converged when every residual is below kSolveTolerance; otherwise the walk is
-  // refused after the final check below.
+  // 1965, the "good" update), limited in size and halved while they make the residual worse; a step that fails
+  // falls back to a fresh Jacobian, then a wider central-difference one, then decoupled steps (levels below).
+  // Converged when every residual is below kSolveTolerance; otherwise the walk is refused after the final check
+  // below when it misses by more than kMaxStepError.
   constexpr double kSolveTolerance = 2e-4;  // m
   auto solve = [&]() {
     auto apply = [](detail::PatternKnobs k, const Eigen::Vector3d& dx) {
@@ -1388,20 +1408,31 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     };
     Eigen::Vector3d r = evaluate(knobs);
     Eigen::Matrix3d J;
-    bool have_jacobian = false, fresh = false;
-    for (int iteration = 0; iteration < 20 && r.cwiseAbs().maxCoeff() >= kSolveTolerance; ++iteration) {
-      fresh = !have_jacobian;
-      if (!have_jacobian) {
-        const double steps[3] = {0.01, 0.005, 0.005};
-        for (int j = 0; j < 3; ++j) {
-          Eigen::Vector3d dx = Eigen::Vector3d::Zero();
-          dx[j] = steps[j];
-          J.col(j) = (evaluate(apply(knobs, dx)) - r) / steps[j];
-        }
-        have_jacobian = true;
+    // 0: a Broyden-updated Jacobian; 1: a fresh forward-difference one; 2: central differences over 3x the steps
+    // (the residual is only piecewise smooth: a contact that switches between heel and ball moves the steps by a
+    // little step); 3: each knob alone on its own residual (the three are nearly decoupled). A level that fails
+    // hands over to the next; when the last fails the solve stops.
+    int level = 1;
+    ++report.step_rounds;
+    auto jacobian = [&](double scale, bool central) {
+      const double steps[3] = {0.01 * scale, 0.005 * scale, 0.005 * scale};
+      for (int j = 0; j < 3; ++j) {
+        Eigen::Vector3d dx = Eigen::Vector3d::Zero();
+        dx[j] = steps[j];
+        J.col(j) = central ? Eigen::Vector3d((evaluate(apply(knobs, dx)) - evaluate(apply(knobs, -dx))) / (2.0 * steps[j]))
+                           : Eigen::Vector3d((evaluate(apply(knobs, dx)) - r) / steps[j]);
       }
-      Eigen::Vector3d dx = J.colPivHouseholderQr().solve(-r);
-      if (!dx.allFinite()) break;
+    };
+    for (int iteration = 0; iteration < 30 && r.cwiseAbs().maxCoeff() >= kSolveTolerance; ++iteration) {
+      ++report.step_iterations;
+      if (level == 1) jacobian(1.0, false);
+      if (level == 2) jacobian(3.0, true);
+      Eigen::Vector3d dx = level < 3 ? Eigen::Vector3d(J.colPivHouseholderQr().solve(-r))
+                                     : Eigen::Vector3d(-r.cwiseQuotient(J.diagonal()));
+      if (!dx.allFinite()) {
+        if (++level > 3) break;
+        continue;
+      }
       // At most 0.15 of amplitude and 0.05 rad of abduction and flexion asymmetry per step.
       dx /= std::max({std::abs(dx[0]) / 0.15, std::abs(dx[1]) / 0.05, std::abs(dx[2]) / 0.05, 1.0});
       bool improved = false;
@@ -1415,14 +1446,16 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
         }
       }
       if (!improved) {
-        if (fresh) break;
-        have_jacobian = false;  // a Broyden Jacobian that failed: a fresh one
+        if (++level > 3) break;
         continue;
       }
       J += (r_next - r - J * dx) * dx.transpose() / dx.squaredNorm();
       knobs = apply(knobs, dx);
       r = r_next;
+      level = 0;
     }
+    report.step_residual = r.cwiseAbs().maxCoeff();
+    report.step_converged = report.step_residual < kSolveTolerance;
   };
   solve();
   // Clearance: add circumduction on a side whose swing foot comes closer to the floor than asked (aiming 0.5 mm
@@ -1453,6 +1486,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
       changed = true;
     }
     if (!changed) break;
+    ++report.clearance_rounds;
     solve();
   }
 
@@ -1485,7 +1519,8 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
                              number(config.severity), " (subject stature ", number(stature), " m): steps ",
                              number(steps.step[0]), " / ", number(steps.step[1]), " m (right / left) and width ",
                              number(steps.width), " m for ", number(step_right), " / ", number(step_left), " and ",
-                             number(parameters.step_width), " m asked"));
+                             number(parameters.step_width), " m asked (step solve: ", report.step_iterations,
+                             " iterations, residual ", number(report.step_residual), " m)"));
     }
   }
   const std::array<double, 2> clearance = detail::swingClearance(walker, warm_up * 0.5);
@@ -1557,6 +1592,7 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
   walk.landing[0] = knobs.landing[0];
   walk.landing[1] = knobs.landing[1];
   walk.obliquity = knobs.obliquity;
+  walk.solve = report;
   for (int side = 0; side < 2; ++side)
     for (const auto& stance : walker.stances(static_cast<Side>(side)))
       if (stance.forced && stance.heel_strike >= warm_up && stance.heel_strike <= warm_up + duration) ++walk.forced_heel_strikes;

@@ -111,7 +111,7 @@ inline WalkFigures measureWalk(const synth::Walk& walk, const synth::GaitConfig&
       for (const auto& p : c[side]) lowest = std::min(lowest, p.z());
       figures.lowest_contact = std::min(figures.lowest_contact, lowest);
       for (const synth::Footfall& footfall : walk.footfalls) {
-        if (static_cast<int>(footfall.side) != side || t < footfall.heel_strike_time || t > footfall.toe_off_time)
+        if (mmc::sideIndex(footfall.side) != side || t < footfall.heel_strike_time || t > footfall.toe_off_time)
           continue;
         if (lowest > figures.stance_foot_lift) {
           figures.stance_foot_lift = lowest;
@@ -125,10 +125,9 @@ inline WalkFigures measureWalk(const synth::Walk& walk, const synth::GaitConfig&
   const metrics::GaitEvents events = metrics::detectGaitEvents(markers, metrics::GaitMarkerNames::movi87());
   const int knee[2] = {model.findCoordinate("knee_angle_r"), model.findCoordinate("knee_angle_l")};
   for (const synth::Footfall& f : walk.footfalls) {
-    const metrics::SideEvents& zeni =
-        events.side(f.side == synth::Side::Right ? metrics::Side::Right : metrics::Side::Left);
+    const metrics::SideEvents& zeni = events.side(f.side);
     if (f.heel_strike_time <= duration) {
-      figures.knee_at_contact.push_back(coordinateAt(motion, knee[static_cast<int>(f.side)], f.heel_strike_time));
+      figures.knee_at_contact.push_back(coordinateAt(motion, knee[mmc::sideIndex(f.side)], f.heel_strike_time));
       if (std::isfinite(f.toe_off_time))
         figures.stance_fraction_error.push_back((f.toe_off_time - f.heel_strike_time) / T -
                                                 walk.requested.stance_fraction);

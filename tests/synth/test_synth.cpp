@@ -250,7 +250,7 @@ Skating stanceSkating(const mmc::synth::Walk& walk, const mmc::kinematics::Model
   Skating s;
   for (std::size_t i = 0; i < walk.footfalls.size(); ++i) {
     const mmc::synth::Footfall& f = walk.footfalls[i];
-    const int side = static_cast<int>(f.side);
+    const int side = mmc::sideIndex(f.side);
     const double next_strike = i + 1 < walk.footfalls.size() ? walk.footfalls[i + 1].heel_strike_time : 1e9;
     int anchor = -1;
     Eigen::Vector3d planted = Eigen::Vector3d::Zero();
@@ -259,7 +259,7 @@ Skating stanceSkating(const mmc::synth::Walk& walk, const mmc::kinematics::Model
       if (t < f.heel_strike_time || t > f.toe_off_time) continue;
       const auto c = contacts(walk.motion.row(frame).data(), scales);
       if (c[side][0].z() < 1e-3) {
-        s.heel = std::max(s.heel, (c[side][0] - f.heel).head<2>().norm());
+        s.heel = std::max(s.heel, (c[side][0].head<2>() - f.heel).norm());
         ++s.heel_samples;
       }
       if (t >= next_strike) {
@@ -293,7 +293,7 @@ FootHeights lowestFootMarkers(const mmc::synth::Walk& walk, const mmc::kinematic
     mmc::kinematics::computeMarkers(model, data, q, scales, offsets);
     bool stance[2] = {false, false};
     for (const auto& f : walk.footfalls)
-      if (t >= f.heel_strike_time && t <= f.toe_off_time) stance[static_cast<int>(f.side)] = true;
+      if (t >= f.heel_strike_time && t <= f.toe_off_time) stance[mmc::sideIndex(f.side)] = true;
     for (int m = 0; m < model.numMarkers(); ++m) {
       const std::string& body = model.bodyName(model.marker(m).body);
       if (body.rfind("calcn", 0) != 0 && body.rfind("toes", 0) != 0) continue;
@@ -336,11 +336,10 @@ TEST(SynthGait, StanceHeelsStayPutAndStepsMatchTheParameters) {
     const auto& a = walk.footfalls[i - 1];
     const auto& b = walk.footfalls[i];
     ASSERT_NE(a.side, b.side);
-    const Eigen::Vector2d d = (b.heel - a.heel).head<2>();
+    const Eigen::Vector2d d = b.heel - a.heel;
     EXPECT_NEAR(d.dot(forward), walk.requested.stride_length / 2, 0.002);
     EXPECT_NEAR(std::abs(d.dot(left)), config.step_width, 0.002);
     EXPECT_NEAR(b.heel_strike_time - a.heel_strike_time, walk.requested.cycleTime() / 2, 0.002);
-    EXPECT_EQ(b.heel.z(), 0.0);
   }
   // Cadence and stride length from the walk ratio (Sekiya and Nagasaki 1998).
   EXPECT_NEAR(walk.requested.stride_length / 2 / walk.requested.cadence, mmc::synth::kWalkRatioAt170, 1e-9);
@@ -410,7 +409,7 @@ TEST(SynthGait, SlowAndFastWalksOfGeneratedSubjectsReachTheirStepsAndLandOnTime)
         }
         const int frame = static_cast<int>(std::lround(f.heel_strike_time * walk.motion.fps));
         if (frame < walk.motion.frames) {
-          EXPECT_LT(walk.motion.at(frame, knee[static_cast<int>(f.side)]), 0.1);
+          EXPECT_LT(walk.motion.at(frame, knee[mmc::sideIndex(f.side)]), 0.1);
         }
       }
     }
@@ -499,7 +498,7 @@ TEST(SynthGait, ImpairmentsChangeWhatTheySay) {
       const int frame = static_cast<int>(std::ceil(f.heel_strike_time * walk.motion.fps));
       if (frame >= walk.motion.frames) continue;
       const auto c = contacts(walk.motion.row(frame).data());
-      const int side = static_cast<int>(f.side);
+      const int side = mmc::sideIndex(f.side);
       if (f.side == Side::Right) {
         EXPECT_LT(std::max(c[side][0].z(), c[side][1].z()), 0.025) << "at " << f.heel_strike_time << " s";
         ++flat;

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <mmc/core/error.hpp>
+#include <mmc/core/footfall.hpp>
 #include <mmc/io/atomic_file.hpp>
 #include <mmc/metrics/gait.hpp>
 
@@ -36,15 +37,10 @@ inline const char* kWalkwayCsvHeader =
     "footfall,side,heel_strike_s,toe_off_s,heel_x_m,heel_y_m,toe_x_m,toe_y_m,initial_contact,step_length_m,"
     "stride_length_m,step_width_m";
 
-/// One footfall of a walkway file. The spatial parameters are what the file says (NaN where empty); the writer
-/// computes them from the heels and ignores these fields.
+/// One footfall of a walkway file: the footfall (its direction is not in the file: NaN) and the spatial parameters
+/// the file states (NaN where empty). The writer computes these parameters from the heels and ignores the fields.
 struct WalkwayFootfall {
-  metrics::Side side = metrics::Side::Right;
-  double heel_strike_time = 0.0;  ///< s
-  double toe_off_time = 0.0;      ///< s
-  Eigen::Vector2d heel = Eigen::Vector2d::Zero();  ///< heel contact point on the floor (world x, y; m)
-  Eigen::Vector2d toe = Eigen::Vector2d::Zero();   ///< ball (toe) contact point (m)
-  bool heel_first = true;  ///< initial contact with the heel (false: forefoot)
+  Footfall footfall;
   double step_length = std::numeric_limits<double>::quiet_NaN();
   double stride_length = std::numeric_limits<double>::quiet_NaN();
   double step_width = std::numeric_limits<double>::quiet_NaN();
@@ -68,20 +64,21 @@ inline std::string walkwayCsvString(const std::vector<WalkwayFootfall>& footfall
   std::string out = std::string(kWalkwayCsvHeader) + "\n";
   const std::size_t n = footfalls.size();
   for (std::size_t i = 0; i < n; ++i) {
-    const WalkwayFootfall& f = footfalls[i];
+    const auto at = [&](std::size_t j) -> const Footfall& { return footfalls[j].footfall; };
+    const Footfall& f = at(i);
     std::string step, stride, width;
-    if (i >= 1 && footfalls[i - 1].side != f.side) {
-      step = detail::fixed6(std::abs((f.heel - footfalls[i - 1].heel).dot(direction)));
-      if (i >= 2 && footfalls[i - 2].side == f.side)
-        stride = detail::fixed6(std::abs((f.heel - footfalls[i - 2].heel).dot(direction)));
+    if (i >= 1 && at(i - 1).side != f.side) {
+      step = detail::fixed6(std::abs((f.heel - at(i - 1).heel).dot(direction)));
+      if (i >= 2 && at(i - 2).side == f.side)
+        stride = detail::fixed6(std::abs((f.heel - at(i - 2).heel).dot(direction)));
     }
-    if (i >= 1 && i + 1 < n && footfalls[i - 1].side != f.side && footfalls[i + 1].side != f.side) {
-      const Eigen::Vector2d a = footfalls[i - 1].heel, line = footfalls[i + 1].heel - a;
+    if (i >= 1 && i + 1 < n && at(i - 1).side != f.side && at(i + 1).side != f.side) {
+      const Eigen::Vector2d a = at(i - 1).heel, line = at(i + 1).heel - a;
       const Eigen::Vector2d to_heel = f.heel - a;
       if (line.norm() > 0.0)
         width = detail::fixed6(std::abs(line.x() * to_heel.y() - line.y() * to_heel.x()) / line.norm());
     }
-    out += std::to_string(i + 1) + "," + metrics::toString(f.side) + "," + detail::fixed6(f.heel_strike_time) + "," +
+    out += std::to_string(i + 1) + "," + toString(f.side) + "," + detail::fixed6(f.heel_strike_time) + "," +
            detail::fixed6(f.toe_off_time) + "," + detail::fixed6(f.heel.x()) + "," + detail::fixed6(f.heel.y()) + "," +
            detail::fixed6(f.toe.x()) + "," + detail::fixed6(f.toe.y()) + "," + (f.heel_first ? "heel" : "forefoot") +
            "," + step + "," + stride + "," + width + "\n";
@@ -132,16 +129,17 @@ inline std::vector<WalkwayFootfall> readWalkwayCsv(const std::filesystem::path& 
       return v;
     };
     WalkwayFootfall row;
+    Footfall& footfall = row.footfall;
     check(f[1] == "left" || f[1] == "right", where,
           str("line ", number, ": side: expected left or right, got '", f[1], "'"));
-    row.side = f[1] == "left" ? metrics::Side::Left : metrics::Side::Right;
-    row.heel_strike_time = value(2, false);
-    row.toe_off_time = value(3, false);
-    row.heel = Eigen::Vector2d(value(4, false), value(5, false));
-    row.toe = Eigen::Vector2d(value(6, false), value(7, false));
+    footfall.side = f[1] == "left" ? Side::Left : Side::Right;
+    footfall.heel_strike_time = value(2, false);
+    footfall.toe_off_time = value(3, false);
+    footfall.heel = Eigen::Vector2d(value(4, false), value(5, false));
+    footfall.toe = Eigen::Vector2d(value(6, false), value(7, false));
     check(f[8] == "heel" || f[8] == "forefoot", where,
           str("line ", number, ": initial_contact: expected heel or forefoot"));
-    row.heel_first = f[8] == "heel";
+    footfall.heel_first = f[8] == "heel";
     row.step_length = value(9, true);
     row.stride_length = value(10, true);
     row.step_width = value(11, true);
@@ -150,23 +148,14 @@ inline std::vector<WalkwayFootfall> readWalkwayCsv(const std::filesystem::path& 
   return rows;
 }
 
-/// The footfalls of a walkway file as the metrics take them (side, heel-strike and toe-off times, heel on the
-/// floor), sorted by heel strike, each with the footprints' walking direction (metrics::setDirectionsFromHeels()),
-/// ready for metrics::compareWithWalkway(). The file's own step lengths and widths are not used: the metrics
-/// recompute them the same way from the heels.
-inline std::vector<metrics::Footfall> walkwayFootfalls(const std::vector<WalkwayFootfall>& rows) {
-  std::vector<metrics::Footfall> out;
-  for (const WalkwayFootfall& row : rows) {
-    metrics::Footfall f;
-    f.side = row.side;
-    f.heel_strike_time = row.heel_strike_time;
-    f.toe_off_time = row.toe_off_time;
-    f.heel = row.heel;
-    out.push_back(f);
-  }
-  std::stable_sort(out.begin(), out.end(), [](const metrics::Footfall& a, const metrics::Footfall& b) {
-    return a.heel_strike_time < b.heel_strike_time;
-  });
+/// The footfalls of a walkway file as the metrics take them, sorted by heel strike, each with the footprints'
+/// walking direction (metrics::setDirectionsFromHeels()), ready for metrics::compareWithWalkway(). The file's own
+/// step lengths and widths are not used: the metrics recompute them the same way from the heels.
+inline std::vector<Footfall> walkwayFootfalls(const std::vector<WalkwayFootfall>& rows) {
+  std::vector<Footfall> out;
+  for (const WalkwayFootfall& row : rows) out.push_back(row.footfall);
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Footfall& a, const Footfall& b) { return a.heel_strike_time < b.heel_strike_time; });
   metrics::setDirectionsFromHeels(out);
   return out;
 }

@@ -2,6 +2,7 @@
 // them, comparison with a walkway (GaitRite-like) and gait cycles normalised to 0..100 %.
 #pragma once
 
+#include <mmc/core/footfall.hpp>
 #include <mmc/core/types.hpp>
 #include <mmc/metrics/common.hpp>
 
@@ -21,21 +22,11 @@ namespace mmc::metrics {
 // Times are seconds from the first frame: frame f of a trajectory at rate fps is at t = f / fps. Positions are
 // world metres (Z up); "on the floor" means the (x, y) of the world frame.
 
-enum class Side { Left, Right };
-
-inline const char* toString(Side side) { return side == Side::Left ? "left" : "right"; }
-
-/// One footfall: a foot's stance from heel strike to toe off and where its heel was. A walkway file gives one per
-/// footprint; footfallsFromEvents() builds them from kinematics.
-struct Footfall {
-  Side side = Side::Left;
-  double heel_strike_time = kNaN;  ///< s
-  double toe_off_time = kNaN;      ///< s
-  Eigen::Vector2d heel = Eigen::Vector2d::Constant(kNaN);  ///< heel on the floor (world x, y; m)
-  /// The walking direction at this footfall (unit, floor plane); NaN when unknown (then the lengths along it are
-  /// undefined). Set from the pelvis by footfallsFromEvents(), from the footprints by setDirectionsFromHeels().
-  Eigen::Vector2d direction = Eigen::Vector2d::Constant(kNaN);
-};
+// Side and Footfall are mmc's (core/footfall.hpp), shared with synth and io; their names stay valid here.
+using mmc::Footfall;
+using mmc::otherSide;
+using mmc::Side;
+using mmc::toString;
 
 /// The markers gait events are computed from. `pelvis` markers are averaged into the pelvis (sacrum) point.
 struct GaitMarkerNames {

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <mmc/core/error.hpp>
+#include <mmc/core/footfall.hpp>
 #include <mmc/core/types.hpp>
 #include <mmc/kinematics.hpp>
 #include <mmc/synth/gait_cycle.hpp>
@@ -25,9 +26,12 @@
 
 namespace mmc::synth {
 
-enum class Side { Right = 0, Left = 1 };
-inline const char* toString(Side side) { return side == Side::Right ? "right" : "left"; }
-inline Side otherSide(Side side) { return side == Side::Right ? Side::Left : Side::Right; }
+// Side and Footfall are mmc's (core/footfall.hpp), shared with metrics and io; their names stay valid here. A walk's
+// per-side arrays are indexed by sideIndex(): right first.
+using mmc::Footfall;
+using mmc::otherSide;
+using mmc::Side;
+using mmc::toString;
 
 /// Impairment variants of the kind a rehabilitation hospital sees (each on `GaitConfig::affected_side`, scaled by
 /// `GaitConfig::severity` in [0, 1]):
@@ -114,19 +118,6 @@ struct GaitConfig {
   /// Fraction of the trunk's oscillation the neck cancels so the head stays level and pointed forward (head
   /// stabilisation in space during walking, Pozzo, Berthoz and Lefort 1990, Exp Brain Res 82).
   double head_stabilisation = 0.7;
-};
-
-/// One footfall as a walkway records it: the side, heel-strike and toe-off times (s from the start of the walk) and
-/// the heel and toe contact points on the floor (world frame, m, z = 0). `heel` is the posterior heel point under
-/// the calcaneus origin; for a forefoot contact it is where the heel comes down (or, if it never does, the heel
-/// point's floor projection at its lowest).
-struct Footfall {
-  Side side = Side::Right;
-  double heel_strike_time = 0.0;
-  double toe_off_time = 0.0;
-  Eigen::Vector3d heel = Eigen::Vector3d::Zero();
-  Eigen::Vector3d toe = Eigen::Vector3d::Zero();
-  bool heel_first = true;  ///< initial contact with the heel (false: forefoot or flat foot first)
 };
 
 /// A straight path in the room: the pelvis moves from `start` (at time 0) towards `end` (floor coordinates, m).
@@ -1064,11 +1055,11 @@ inline std::vector<Footfall> footfallsOf(const Walker& walker) {
       bool have_heel = false, have_toe = false;
       for (const Walker::Contact& c : stance.contacts) {
         if (c.point == 0 && !have_heel) {
-          f.heel = c.world;
+          f.heel = c.world.head<2>();
           have_heel = true;
         }
         if (c.point == 1 && !have_toe) {
-          f.toe = c.world;
+          f.toe = c.world.head<2>();
           have_toe = true;
         }
       }
@@ -1084,7 +1075,7 @@ inline std::vector<Footfall> footfallsOf(const Walker& walker) {
           const Eigen::Vector3d w = c[side][k] + p;
           if (w.z() < lowest) {
             lowest = w.z();
-            (k == 0 ? f.heel : f.toe) = Eigen::Vector3d(w.x(), w.y(), 0.0);
+            (k == 0 ? f.heel : f.toe) = w.head<2>();
           }
         }
       }
@@ -1535,8 +1526,8 @@ inline Walk generateWalk(const kinematics::Model<double>& model, const double* g
     Footfall w = f;
     w.heel_strike_time -= warm_up;
     w.toe_off_time -= warm_up;
-    w.heel = toWorld(f.heel);
-    w.toe = toWorld(f.toe);
+    w.heel = toWorld(Eigen::Vector3d(f.heel.x(), f.heel.y(), 0.0)).head<2>();
+    w.toe = toWorld(Eigen::Vector3d(f.toe.x(), f.toe.y(), 0.0)).head<2>();
     walk.footfalls.push_back(w);
   }
   walk.requested = parameters;

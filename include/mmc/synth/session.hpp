@@ -64,22 +64,13 @@ inline void createFolder(const std::filesystem::path& folder) {
 /// The walkway file's footfalls of a walk (heels and toes on the floor).
 inline std::vector<io::WalkwayFootfall> walkwayRecords(const std::vector<Footfall>& footfalls) {
   std::vector<io::WalkwayFootfall> out;
-  for (const Footfall& f : footfalls) {
-    io::WalkwayFootfall r;
-    r.side = f.side == Side::Left ? metrics::Side::Left : metrics::Side::Right;
-    r.heel_strike_time = f.heel_strike_time;
-    r.toe_off_time = f.toe_off_time;
-    r.heel = f.heel.head<2>();
-    r.toe = f.toe.head<2>();
-    r.heel_first = f.heel_first;
-    out.push_back(r);
-  }
+  for (const Footfall& f : footfalls) out.push_back({f});
   return out;
 }
 
 /// A walk's footfalls as the metrics take them (io::walkwayFootfalls() of walkwayRecords(): what `mmc eval` reads
 /// from the walkway file, without the file's 6-decimal rounding).
-inline std::vector<metrics::Footfall> walkwayFootfalls(const std::vector<Footfall>& footfalls) {
+inline std::vector<Footfall> walkwayFootfalls(const std::vector<Footfall>& footfalls) {
   return io::walkwayFootfalls(walkwayRecords(footfalls));
 }
 

@@ -23,6 +23,7 @@ set(MMC_CORE_TEST_SOURCES
   io/test_ik_setup.cpp
   io/test_bad_input.cpp
   io/test_degenerate_input.cpp
+  io/test_model_search.cpp
   synth/test_synth.cpp
   synth/test_synth_config.cpp
   trajectory/test_implicit_mlp.cpp

@@ -61,8 +61,8 @@ int convertC3d(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// and the marker set DIR/markers_NAME.toml, printing what the URDF + sidecar cannot hold.
 int convertOsim(int argc, char** argv, std::ostream& out, std::ostream& err);
 
-/// `relative` (e.g. "keypoints/body25b.toml") under $MMC_MODELS_DIR, ./models, the install location or the source
-/// tree's models/, the first that exists; otherwise an mmc::Error listing where it looked.
+/// io::findModelFile() with the tools' folders: $MMC_MODELS_DIR, ./models, the install location, the source tree's
+/// models/ (defined in demo.cpp, where the build gives the last two).
 std::string findModelFile(const std::string& relative);
 /// `mmc synth --out DIR [--config FILE] [--seed N] [--duration S] [--keypoints SETS]`: a synthetic session with truth.
 int runSynth(int argc, char** argv, std::ostream& out, std::ostream& err);

@@ -3,12 +3,12 @@
 #include "commands.hpp"
 
 #include <mmc/io/load_model.hpp>
+#include <mmc/io/model_search.hpp>
 #include <mmc/kinematics.hpp>
 
 #include <CLI/CLI.hpp>
 
 #include <chrono>
-#include <cstdlib>
 #include <filesystem>
 
 #ifndef MMC_INSTALL_MODELS_DIR
@@ -20,22 +20,8 @@
 
 namespace mmc::tools {
 
-/// `relative` (inside a models folder) under $MMC_MODELS_DIR, ./models or the install location, the first that
-/// exists; otherwise an error listing where it looked.
 std::string findModelFile(const std::string& relative) {
-  namespace fs = std::filesystem;
-  std::vector<std::string> folders;
-  if (const char* env = std::getenv("MMC_MODELS_DIR"); env && *env) folders.push_back(env);
-  folders.push_back("models");
-  if (*MMC_INSTALL_MODELS_DIR) folders.push_back(MMC_INSTALL_MODELS_DIR);
-  if (*MMC_SOURCE_MODELS_DIR) folders.push_back(MMC_SOURCE_MODELS_DIR);
-  std::string searched;
-  for (const std::string& folder : folders) {
-    const fs::path candidate = fs::path(folder) / relative;
-    if (fs::exists(candidate)) return candidate.string();
-    searched += (searched.empty() ? "" : ", ") + candidate.string();
-  }
-  throw Error(relative, str("not found (looked at ", searched, "); set MMC_MODELS_DIR or give a path"));
+  return io::findModelFile(relative, {MMC_INSTALL_MODELS_DIR, MMC_SOURCE_MODELS_DIR});
 }
 
 namespace {

@@ -7,6 +7,7 @@
 #include <mmc/calibration/extrinsics.hpp>
 #include <mmc/io/atomic_file.hpp>
 #include <mmc/io/calibration_toml.hpp>
+#include <mmc/opencv/board_views.hpp>
 #include <mmc/opencv/boards.hpp>
 
 #include <CLI/CLI.hpp>
@@ -71,13 +72,6 @@ opencv::BoardSpec boardSpec(const BoardOptions& board) {
   return spec;
 }
 
-/// A frame's label for the tables: the file name, plus ":<frame>" for a video.
-std::string frameLabel(const std::string& source, int frame_index) {
-  std::string label = fs::path(source).filename().string();
-  if (opencv::isVideoFile(source)) label += ":" + std::to_string(frame_index);
-  return label;
-}
-
 std::string distortionText(const Camera& camera) {
   std::string text;
   for (double d : camera.distortion()) text += (text.empty() ? "" : ", ") + formatFixed(d, 5);
@@ -119,38 +113,26 @@ int runCalibrateIntrinsics(int argc, char** argv, std::ostream& out, std::ostrea
   return reportErrors(command, err, [&] {
     const opencv::BoardSpec spec = boardSpec(board);
     options.camera_name = camera_name;
-    const std::vector<std::string> sources = opencv::listImageSources(images);
-    std::vector<calibration::BoardDetection> detections;
-    std::vector<std::string> labels;
-    int frames = 0, width = 0, height = 0;
-    std::string first_source;
-    opencv::forEachFrame(sources, board.frame_step, [&](const std::string& source, int index, const cv::Mat& image) {
-      if (frames == 0) {
-        width = image.cols;
-        height = image.rows;
-        first_source = source;
-      }
-      check(image.cols == width && image.rows == height, frameLabel(source, index), "image size ", image.cols, " x ",
-            image.rows, " differs from ", width, " x ", height, " of ", first_source, " (one camera per run)");
-      ++frames;
-      if (auto detection = opencv::detectBoard(image, spec)) {
-        detections.push_back(std::move(*detection));
-        labels.push_back(frameLabel(source, index));
-      }
-      if (frames % 500 == 0) out << "  " << frames << " frames read, board found in " << detections.size() << "\n";
-      return true;
-    });
-    out << "Board found in " << detections.size() << " of " << frames << " images (" << width << " x " << height
-        << ")\n";
+    opencv::BoardFramesOptions frame_options;
+    frame_options.frame_step = board.frame_step;
+    frame_options.progress = [&](int frames, int found) {
+      if (frames % 500 == 0) out << "  " << frames << " frames read, board found in " << found << "\n";
+    };
+    const opencv::BoardFrames found =
+        opencv::detectBoardInFrames(opencv::listImageSources(images), spec, frame_options);
+    const std::vector<calibration::BoardDetection>& detections = found.detections;
+    const int frames = found.frames_read;
+    out << "Board found in " << detections.size() << " of " << frames << " images (" << found.width << " x "
+        << found.height << ")\n";
     check(!detections.empty(), images, "the board (", board.type, ", ", board.cols, " x ", board.rows,
           ") was not found in any of the ", frames, " images");
-    const opencv::IntrinsicsResult result = opencv::calibrateIntrinsics(detections, width, height, options);
+    const opencv::IntrinsicsResult result = opencv::calibrateIntrinsics(detections, found.width, found.height, options);
 
     out << "\nReprojection error per view (px)\n";
     TextTable table({"view", "points", "RMS"}, "lrr");
     for (std::size_t k = 0; k < result.view_indices.size(); ++k) {
       const int v = result.view_indices[k];
-      table.addRow({labels[v], std::to_string(detections[v].size()), formatFixed(result.view_rms_px[k], 3)});
+      table.addRow({found.labels[v], std::to_string(detections[v].size()), formatFixed(result.view_rms_px[k], 3)});
     }
     table.print(out);
     const Camera& camera = result.camera;
@@ -162,46 +144,13 @@ int runCalibrateIntrinsics(int argc, char** argv, std::ostream& out, std::ostrea
         << "  distortion " << distortionText(camera) << "\n"
         << "Total RMS " << formatFixed(result.rms_px, 4) << " px\n";
 
-    CameraRig rig;
-    if (fs::exists(out_path)) {
-      for (const Camera& existing : io::readCalibrationToml(out_path))
-        if (existing.name() != camera.name()) rig.add(existing);
-    }
-    rig.add(camera);
-    io::writeCalibrationToml(out_path, rig);
+    const CameraRig rig = io::addCameraToCalibrationToml(out_path, camera);
     out << "Wrote " << out_path << " (" << rig.size() << (rig.size() == 1 ? " camera" : " cameras") << ")\n";
     return 0;
   });
 }
 
 // --- extrinsics --------------------------------------------------------------------------------------------------
-
-namespace {
-
-/// The rig index of a CSV cam_id: the camera named "cam_<id>" if the rig has one, else the id-th camera.
-int cameraIndexOfId(const CameraRig& rig, int cam_id, const std::string& file) {
-  if (const auto index = rig.indexOf("cam_" + std::to_string(cam_id))) return static_cast<int>(*index);
-  check(cam_id >= 0 && cam_id < static_cast<int>(rig.size()), file, "cam_id ", cam_id,
-        " is neither a camera named 'cam_", cam_id, "' nor an index into the calibration's ", rig.size(), " cameras");
-  return cam_id;
-}
-
-/// The images or video of camera `name` in `folder`: a subfolder `name` (its images in name order, or its one
-/// video), or a video file whose name without extension is `name`.
-std::vector<std::string> cameraSources(const fs::path& folder, const std::string& name) {
-  const fs::path sub = folder / name;
-  if (fs::is_directory(sub)) return opencv::listImageSources(sub.string());
-  if (fs::is_directory(folder)) {
-    for (const auto& entry : fs::directory_iterator(folder)) {
-      if (entry.is_regular_file() && entry.path().stem() == name && opencv::isVideoFile(entry.path()))
-        return {entry.path().string()};
-    }
-  }
-  throw Error(folder.string(), str("camera '", name, "': expected a folder '", name, "/' of images or a video, or a ",
-                                   "video '", name, ".mp4' (or .avi, .mov, .mkv)"));
-}
-
-}  // namespace
 
 int runCalibrateExtrinsics(int argc, char** argv, std::ostream& out, std::ostream& err) {
   const std::string command = argc > 0 ? argv[0] : "mmc calibrate extrinsics";
@@ -253,8 +202,7 @@ int runCalibrateExtrinsics(int argc, char** argv, std::ostream& out, std::ostrea
     const CameraRig rig = io::readCalibrationToml(calibration_path);
     std::vector<calibration::BoardView> views;
     if (fs::is_regular_file(observations)) {
-      views = calibration::readBoardViewsCsv(observations);
-      for (calibration::BoardView& view : views) view.camera = cameraIndexOfId(rig, view.camera, observations);
+      views = calibration::readBoardViewsCsv(observations, rig);
       out << "Read " << views.size() << " board views from " << observations << "\n";
     } else {
       check(board.cols > 0 && board.rows > 0 && board.square > 0.0, "--observations",
@@ -263,25 +211,13 @@ int runCalibrateExtrinsics(int argc, char** argv, std::ostream& out, std::ostrea
       if (spec.type == opencv::BoardType::Chessboard)
         out << "Note: a chessboard's corner order can flip between cameras (a half-turn symmetry); a ChArUco board "
                "avoids it\n";
-      for (std::size_t c = 0; c < rig.size(); ++c) {
-        const Camera& camera = rig[c];
-        const std::vector<std::string> sources = cameraSources(observations, camera.name());
-        int frames = 0, found = 0;
-        opencv::forEachFrame(
-            sources, board.frame_step, [&](const std::string& source, int index, const cv::Mat& image) {
-              const int frame = opencv::isVideoFile(source) ? index : frames;
-              ++frames;
-              check(image.cols == camera.width() && image.rows == camera.height(), frameLabel(source, index),
-                    "image size ", image.cols, " x ", image.rows, " differs from camera '", camera.name(), "' (",
-                    camera.width(), " x ", camera.height(), ") in ", calibration_path);
-              if (auto detection = opencv::detectBoard(image, spec)) {
-                views.push_back({static_cast<int>(c), frame, std::move(*detection)});
-                ++found;
-              }
-              return true;
-            });
-        out << "  " << camera.name() << ": board found in " << found << " of " << frames << " frames\n";
-      }
+      opencv::RigBoardViewsOptions detect;
+      detect.frame_step = board.frame_step;
+      detect.camera_done = [&](const opencv::CameraBoardCount& count) {
+        out << "  " << count.camera << ": board found in " << count.boards_found << " of " << count.frames_read
+            << " frames\n";
+      };
+      views = opencv::detectRigBoardViews(rig, observations, spec, detect).views;
     }
     if (!save_observations.empty()) {
       io::writeFileAtomically(save_observations, calibration::boardViewsCsvString(views));

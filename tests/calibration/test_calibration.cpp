@@ -4,6 +4,7 @@
 #include <mmc/calibration/extrinsics.hpp>
 #include <mmc/costs/reprojection.hpp>
 #include <mmc/io/calibration_toml.hpp>
+#include <mmc/opencv/board_views.hpp>
 #include <mmc/opencv/boards.hpp>
 
 #include <gtest/gtest.h>
@@ -11,10 +12,12 @@
 #include "../test_util.hpp"
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
@@ -406,6 +409,259 @@ TEST(CalibrationExtrinsics, BoardPoseWithoutOpenCv) {
   EXPECT_FALSE(mmc::calibration::estimateBoardPose(camera, line));
 }
 
+// --- (f) board detection over a camera's frames and over a rig's folders ----------------------------------------
+
+/// Three pinhole cameras (cam_0..cam_2, 1280 x 720, no distortion) in front of a ChArUco board (kRenderedBoard) in 8
+/// poses; each image is the board rendered by cv::aruco and warped by the homography K [r1 r2 t] of its pose, written
+/// as folder/<camera>/frame_<k>.bmp, or, for the camera named `as_video`, as frames 0..7 of folder/<camera>.avi
+/// (FFV1: lossless, so the video's frames are the images').
+struct RenderedRig {
+  std::vector<Camera> cameras;                      ///< the true cameras
+  std::vector<Eigen::Isometry3d> world_from_board;  ///< per frame
+};
+const mmc::opencv::BoardSpec kRenderedBoard = mmc::opencv::BoardSpec::charuco(5, 7, 0.06, 0.045, "DICT_4X4_50");
+
+RenderedRig renderCharucoRig(const std::filesystem::path& folder, const std::string& as_video = "") {
+  const mmc::opencv::BoardSpec& spec = kRenderedBoard;
+  const int square_px = 120, margin_px = 60;
+  cv::Mat rendered;
+  mmc::opencv::makeCharucoBoard(spec)->draw(cv::Size(5 * square_px + 2 * margin_px, 7 * square_px + 2 * margin_px),
+                                            rendered, margin_px, 1);
+  const double s = spec.square / square_px;  // board_from_rendered: x = (u + 0.5 - margin) s (see the test above)
+  const Eigen::Matrix3d board_from_rendered =
+      (Eigen::Matrix3d() << s, 0, (0.5 - margin_px) * s, 0, s, (0.5 - margin_px) * s, 0, 0, 1).finished();
+  RenderedRig rig;
+  const std::vector<Eigen::Vector3d> centres = {{-0.7, -1.3, 0.9}, {0.0, -1.5, 1.0}, {0.7, -1.2, 0.8}};
+  for (std::size_t c = 0; c < centres.size(); ++c) {
+    const Eigen::Isometry3d camera_from_world = lookAt(centres[c], Eigen::Vector3d(0.0, 0.0, 0.3));
+    rig.cameras.emplace_back("cam_" + std::to_string(c), 1280, 720, mmc::CameraModelKind::BrownConrady,
+                             mmc::CameraIntrinsics{1000.0, 1000.0, 640.0, 360.0}, std::vector<double>(5, 0.0),
+                             camera_from_world.rotation(), camera_from_world.translation());
+  }
+  std::map<std::string, cv::VideoWriter> videos;
+  for (const Camera& camera : rig.cameras) {
+    if (camera.name() == as_video) {
+      std::filesystem::create_directories(folder);
+      videos[camera.name()].open((folder / (camera.name() + ".avi")).string(), cv::CAP_FFMPEG,
+                                 cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 30.0, cv::Size(1280, 720), false);
+      EXPECT_TRUE(videos[camera.name()].isOpened());
+    } else {
+      std::filesystem::create_directories(folder / camera.name());
+    }
+  }
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  for (int f = 0; f < 8; ++f) {
+    // Upright, facing the cameras (board z along +Y, away from them), tilted up to ~20 degrees.
+    Eigen::Matrix3d upright;
+    upright << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+    Eigen::Isometry3d world_from_board = Eigen::Isometry3d::Identity();
+    world_from_board.linear() = (Eigen::AngleAxisd(0.35 * uniform(random), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(0.35 * uniform(random), Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix() *
+                                upright;
+    world_from_board.translation() =
+        Eigen::Vector3d(-0.15 + 0.1 * uniform(random), 0.1 * uniform(random), 0.55 + 0.1 * uniform(random));
+    rig.world_from_board.push_back(world_from_board);
+    for (const Camera& camera : rig.cameras) {
+      const Eigen::Isometry3d camera_from_board = camera.cameraFromWorld() * world_from_board;
+      Eigen::Matrix3d Rt;
+      Rt << camera_from_board.linear().col(0), camera_from_board.linear().col(1), camera_from_board.translation();
+      const Eigen::Matrix3d H = camera.K() * Rt * board_from_rendered;
+      cv::Mat H_cv(3, 3, CV_64F);
+      for (int i = 0; i < 9; ++i) H_cv.at<double>(i / 3, i % 3) = H(i / 3, i % 3);
+      cv::Mat image;
+      cv::warpPerspective(rendered, image, H_cv, cv::Size(1280, 720), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                          cv::Scalar(255));
+      if (videos.count(camera.name())) {
+        videos[camera.name()].write(image);
+        continue;
+      }
+      char name[32];
+      std::snprintf(name, sizeof(name), "frame_%03d.bmp", f);
+      EXPECT_TRUE(cv::imwrite((folder / camera.name() / name).string(), image));
+    }
+  }
+  return rig;
+}
+
+TEST(CalibrationBoardFrames, OpenCvSampleChessboardInNameOrder) {
+  const std::string folder = kData + "opencv-chessboard/opencv-doc_4.6.0+dfsg-12/examples/data/";
+  const std::vector<std::string> sources = mmc::opencv::listImageSources(folder + "left*.jpg");
+  ASSERT_EQ(sources.size(), 13u);
+  const mmc::opencv::BoardSpec spec = mmc::opencv::BoardSpec::chessboard(9, 6, 0.025);
+  std::vector<std::pair<int, int>> progress;
+  mmc::opencv::BoardFramesOptions options;
+  options.progress = [&](int frames, int found) { progress.emplace_back(frames, found); };
+  const mmc::opencv::BoardFrames found = mmc::opencv::detectBoardInFrames(sources, spec, options);
+  EXPECT_EQ(found.frames_read, 13);
+  EXPECT_EQ(found.width, 640);
+  EXPECT_EQ(found.height, 480);
+  ASSERT_EQ(found.detections.size(), 13u);
+  ASSERT_EQ(progress.size(), 13u);
+  for (int k = 0; k < 13; ++k) {
+    EXPECT_EQ(found.frames[k], k);  // image files: their position among the frames read
+    EXPECT_EQ(progress[k], std::make_pair(k + 1, k + 1));
+  }
+  EXPECT_EQ(found.labels.front(), "left01.jpg");
+  EXPECT_EQ(found.labels[8], "left09.jpg");
+  EXPECT_EQ(found.labels[9], "left11.jpg");  // there is no left10.jpg
+  // The same corners as detecting each image on its own, and OpenCV's reference focal length from them.
+  const std::vector<BoardDetection> single = detectOpenCvSample(0);
+  ASSERT_EQ(single.size(), 13u);
+  for (std::size_t v = 0; v < single.size(); ++v) EXPECT_EQ(found.detections[v].pixels, single[v].pixels) << v;
+  mmc::opencv::IntrinsicsOptions intrinsics;
+  intrinsics.fix_aspect_ratio = true;
+  const mmc::opencv::IntrinsicsResult result =
+      mmc::opencv::calibrateIntrinsics(found.detections, found.width, found.height, intrinsics);
+  EXPECT_NEAR(result.camera.intrinsics().fx, 535.9157, 0.005 * 535.9157);
+}
+
+TEST(CalibrationBoardFrames, FramesWithoutTheBoardAndFramesOfAnotherSize) {
+  const std::string caliscope = kData + "caliscope-charuco/tests/sessions/chessboard_intrinsic/";
+  const std::string left01 = kData + "opencv-chessboard/opencv-doc_4.6.0+dfsg-12/examples/data/left01.jpg";
+  const mmc::opencv::BoardSpec spec = mmc::opencv::BoardSpec::chessboard(6, 9, 0.03);
+  // cam_0_frame_000.jpg shows no board, cam_0_frame_100.jpg all 54 corners: one detection, at frame 1.
+  const mmc::opencv::BoardFrames found = mmc::opencv::detectBoardInFrames(
+      {caliscope + "cam_0_frame_000.jpg", caliscope + "cam_0_frame_100.jpg"}, spec);
+  EXPECT_EQ(found.frames_read, 2);
+  EXPECT_EQ(found.width, 1280);
+  EXPECT_EQ(found.height, 720);
+  ASSERT_EQ(found.detections.size(), 1u);
+  EXPECT_EQ(found.detections[0].size(), 54u);
+  EXPECT_EQ(found.frames, std::vector<int>{1});
+  EXPECT_EQ(found.labels, std::vector<std::string>{"cam_0_frame_100.jpg"});
+  // A frame whose size differs from the first frame's, or from the camera's: the error names the file.
+  const auto message = [&](const std::vector<std::string>& sources, const mmc::opencv::BoardFramesOptions& options) {
+    try {
+      mmc::opencv::detectBoardInFrames(sources, spec, options);
+    } catch (const mmc::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message({caliscope + "cam_0_frame_100.jpg", left01}, {}),
+            left01 + ": image size 640 x 480 differs from 1280 x 720 of " + caliscope +
+                "cam_0_frame_100.jpg (the frames of one camera)");
+  mmc::opencv::BoardFramesOptions sized;
+  sized.width = 1280;
+  sized.height = 720;
+  sized.camera = "cam_4";
+  EXPECT_EQ(message({left01}, sized),
+            left01 + ": image size 640 x 480 differs from the size of camera 'cam_4' (1280 x 720)");
+}
+
+TEST(CalibrationRigBoardViews, RenderedBoardInImageFoldersAndAVideo) {
+  const mmc::test::TemporaryFolder scratch("mmc_test_rig_board_views_");
+  const std::filesystem::path folder = scratch.file("board");
+  const RenderedRig truth = renderCharucoRig(folder, "cam_2");  // cam_0, cam_1: image folders; cam_2.avi
+  const CameraRig rig(truth.cameras);
+  std::vector<mmc::opencv::CameraBoardCount> counts;
+  mmc::opencv::RigBoardViewsOptions options;
+  options.camera_done = [&](const mmc::opencv::CameraBoardCount& count) { counts.push_back(count); };
+  const mmc::opencv::RigBoardViews found = mmc::opencv::detectRigBoardViews(rig, folder, kRenderedBoard, options);
+  ASSERT_EQ(counts.size(), 3u);
+  ASSERT_EQ(found.cameras.size(), 3u);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(counts[c].camera, "cam_" + std::to_string(c));
+    EXPECT_EQ(counts[c].frames_read, 8);
+    EXPECT_EQ(counts[c].boards_found, 8);
+    EXPECT_EQ(found.cameras[c].boards_found, 8);
+  }
+  ASSERT_EQ(found.views.size(), 24u);
+  // By camera, then frame; every corner where the true camera projects it. The board is warped from a rendering
+  // three times finer without smoothing, so the corners carry aliasing noise: measured 0.33-0.37 px RMS per camera,
+  // at most 1.2 px, no bias (a swapped frame or camera is off by tens of pixels).
+  double max_error = 0.0;
+  std::vector<double> camera_max(3, 0.0), camera_sum(3, 0.0);
+  for (std::size_t i = 0; i < found.views.size(); ++i) {
+    const BoardView& view = found.views[i];
+    EXPECT_EQ(view.camera, static_cast<int>(i / 8));
+    EXPECT_EQ(view.frame, static_cast<int>(i % 8));
+    EXPECT_EQ(view.board.size(), 24u);
+    const Camera& camera = truth.cameras[view.camera];
+    for (std::size_t k = 0; k < view.board.size(); ++k) {
+      Eigen::Vector2d uv;
+      const Eigen::Vector3d point_in_world = truth.world_from_board[view.frame] * view.board.points_in_board[k];
+      ASSERT_TRUE(camera.project(point_in_world, uv));
+      const double error = (view.board.pixels[k] - uv).norm();
+      max_error = std::max(max_error, error);
+      camera_max[view.camera] = std::max(camera_max[view.camera], error);
+      camera_sum[view.camera] += error * error;
+    }
+  }
+  for (int c = 0; c < 3; ++c)
+    std::printf("  rig board views, cam_%d: corner error RMS %.3f px, max %.3f px\n", c,
+                std::sqrt(camera_sum[c] / (8 * 24)), camera_max[c]);
+  for (int c = 0; c < 3; ++c) EXPECT_LE(std::sqrt(camera_sum[c] / (8 * 24)), 0.45) << c;
+  EXPECT_LE(max_error, 1.5);
+
+  // frame_step 2 takes every other frame of the video, numbered as in the video; image folders are not stepped.
+  options.frame_step = 2;
+  const mmc::opencv::RigBoardViews stepped = mmc::opencv::detectRigBoardViews(rig, folder, kRenderedBoard, options);
+  EXPECT_EQ(stepped.cameras[0].frames_read, 8);
+  EXPECT_EQ(stepped.cameras[2].frames_read, 4);
+  std::vector<int> video_frames;
+  for (const BoardView& view : stepped.views)
+    if (view.camera == 2) video_frames.push_back(view.frame);
+  EXPECT_EQ(video_frames, (std::vector<int>{0, 2, 4, 6}));
+
+  // A camera without recordings, and a camera whose size is not its images': errors naming where.
+  std::vector<Camera> cameras = truth.cameras;
+  cameras.emplace_back("cam_9", 1280, 720, mmc::CameraModelKind::BrownConrady,
+                       mmc::CameraIntrinsics{1000.0, 1000.0, 640.0, 360.0}, std::vector<double>(5, 0.0),
+                       Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  try {
+    mmc::opencv::detectRigBoardViews(CameraRig(cameras), folder, kRenderedBoard);
+    ADD_FAILURE() << "expected mmc::Error";
+  } catch (const mmc::Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(folder.string() + ": camera 'cam_9': expected a folder 'cam_9/'", 0), 0u)
+        << e.what();
+  }
+  const Camera small("cam_1", 640, 480, mmc::CameraModelKind::BrownConrady, {500.0, 500.0, 320.0, 240.0},
+                     std::vector<double>(5, 0.0), Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  try {
+    mmc::opencv::detectRigBoardViews(CameraRig({truth.cameras[0], small}), folder, kRenderedBoard);
+    ADD_FAILURE() << "expected mmc::Error";
+  } catch (const mmc::Error& e) {
+    EXPECT_EQ(std::string(e.what()), (folder / "cam_1" / "frame_000.bmp").string() +
+                                         ": image size 1280 x 720 differs from the size of camera 'cam_1' (640 x 480)");
+  }
+}
+
+TEST(CalibrationBoardViewsCsv, CamIdsBecomeRigIndices) {
+  const std::string csv = kCaliscope + "calibration/extrinsic/CHARUCO/xy_CHARUCO.csv";
+  const std::vector<BoardView> by_id = mmc::calibration::readBoardViewsCsv(csv);
+  ASSERT_EQ(by_id.size(), 205u);
+  const CameraRig reference = mmc::io::readCaliscopeCameraArray(kCaliscope + "camera_array.toml");
+  ASSERT_EQ(reference.names(), (std::vector<std::string>{"cam_0", "cam_1", "cam_2", "cam_3"}));
+  // Named cam_<id>: the camera of that name, wherever it is in the rig.
+  const CameraRig reversed({reference[3], reference[2], reference[1], reference[0]});
+  const std::vector<BoardView> by_name = mmc::calibration::readBoardViewsCsv(csv, reversed);
+  ASSERT_EQ(by_name.size(), by_id.size());
+  for (std::size_t i = 0; i < by_id.size(); ++i) {
+    EXPECT_EQ(by_name[i].camera, 3 - by_id[i].camera);
+    EXPECT_EQ(by_name[i].frame, by_id[i].frame);
+  }
+  // Otherwise the cam_id-th camera.
+  std::vector<Camera> renamed;
+  for (const char* name : {"a", "b", "c", "d"}) {
+    const Camera& c = reference[renamed.size()];
+    renamed.emplace_back(name, c.width(), c.height(), c.kind(), c.intrinsics(), c.distortion(),
+                         c.cameraFromWorld().rotation(), c.cameraFromWorld().translation());
+  }
+  const std::vector<BoardView> by_index = mmc::calibration::readBoardViewsCsv(csv, CameraRig(renamed));
+  for (std::size_t i = 0; i < by_id.size(); ++i) EXPECT_EQ(by_index[i].camera, by_id[i].camera);
+  EXPECT_EQ(mmc::calibration::cameraIndexOfId(CameraRig(renamed), 3, "f.csv"), 3);
+  try {
+    mmc::calibration::cameraIndexOfId(CameraRig(renamed), 4, "f.csv");
+    ADD_FAILURE() << "expected mmc::Error";
+  } catch (const mmc::Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "f.csv: cam_id 4 is neither a camera named 'cam_4' nor an index into the calibration's 4 cameras");
+  }
+}
+
 // --- (e) bad input --------------------------------------------------------------------------------------------------
 
 TEST(CalibrationBadInput, NoBoardInAnyImage) {
@@ -534,55 +790,9 @@ TEST(CalibrationTool, ExtrinsicsFromCaliscopeCsv) {
 }
 
 TEST(CalibrationTool, ExtrinsicsFromImageFoldersOfARenderedBoard) {
-  // Three pinhole cameras in front of a ChArUco board in 8 poses; each image is the board rendered by cv::aruco and
-  // warped by the homography K [r1 r2 t] of its pose.
   const mmc::test::TemporaryFolder scratch("mmc_test_calibration_extrinsics_images_");
   const std::filesystem::path& dir = scratch.path();
-  const mmc::opencv::BoardSpec spec = mmc::opencv::BoardSpec::charuco(5, 7, 0.06, 0.045, "DICT_4X4_50");
-  const int square_px = 120, margin_px = 60;
-  cv::Mat rendered;
-  mmc::opencv::makeCharucoBoard(spec)->draw(cv::Size(5 * square_px + 2 * margin_px, 7 * square_px + 2 * margin_px),
-                                            rendered, margin_px, 1);
-  const double s = spec.square / square_px;  // board_from_rendered: x = (u + 0.5 - margin) s (see the test above)
-  const Eigen::Matrix3d board_from_rendered =
-      (Eigen::Matrix3d() << s, 0, (0.5 - margin_px) * s, 0, s, (0.5 - margin_px) * s, 0, 0, 1).finished();
-  std::vector<Camera> truth;
-  const std::vector<Eigen::Vector3d> centres = {{-0.7, -1.3, 0.9}, {0.0, -1.5, 1.0}, {0.7, -1.2, 0.8}};
-  for (std::size_t c = 0; c < centres.size(); ++c) {
-    const Eigen::Isometry3d camera_from_world = lookAt(centres[c], Eigen::Vector3d(0.0, 0.0, 0.3));
-    truth.emplace_back("cam_" + std::to_string(c), 1280, 720, mmc::CameraModelKind::BrownConrady,
-                       mmc::CameraIntrinsics{1000.0, 1000.0, 640.0, 360.0}, std::vector<double>(5, 0.0),
-                       camera_from_world.rotation(), camera_from_world.translation());
-  }
-  std::mt19937 random(5);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  for (int f = 0; f < 8; ++f) {
-    // Upright, facing the cameras (board z along +Y, away from them), tilted up to ~20 degrees.
-    Eigen::Matrix3d upright;
-    upright << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-    Eigen::Isometry3d world_from_board = Eigen::Isometry3d::Identity();
-    world_from_board.linear() = (Eigen::AngleAxisd(0.35 * uniform(random), Eigen::Vector3d::UnitZ()) *
-                                 Eigen::AngleAxisd(0.35 * uniform(random), Eigen::Vector3d::UnitX()))
-                                    .toRotationMatrix() *
-                                upright;
-    world_from_board.translation() =
-        Eigen::Vector3d(-0.15 + 0.1 * uniform(random), 0.1 * uniform(random), 0.55 + 0.1 * uniform(random));
-    for (const Camera& camera : truth) {
-      const Eigen::Isometry3d camera_from_board = camera.cameraFromWorld() * world_from_board;
-      Eigen::Matrix3d Rt;
-      Rt << camera_from_board.linear().col(0), camera_from_board.linear().col(1), camera_from_board.translation();
-      const Eigen::Matrix3d H = camera.K() * Rt * board_from_rendered;
-      cv::Mat H_cv(3, 3, CV_64F);
-      for (int i = 0; i < 9; ++i) H_cv.at<double>(i / 3, i % 3) = H(i / 3, i % 3);
-      cv::Mat image;
-      cv::warpPerspective(rendered, image, H_cv, cv::Size(1280, 720), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                          cv::Scalar(255));
-      std::filesystem::create_directories(dir / "board" / camera.name());
-      char name[32];
-      std::snprintf(name, sizeof(name), "frame_%03d.bmp", f);
-      ASSERT_TRUE(cv::imwrite((dir / "board" / camera.name() / name).string(), image));
-    }
-  }
+  const std::vector<Camera> truth = renderCharucoRig(dir / "board").cameras;
   std::vector<Camera> intrinsics;  // the same cameras at the identity: their poses must not be used
   for (const Camera& c : truth)
     intrinsics.emplace_back(c.name(), c.width(), c.height(), c.kind(), c.intrinsics(), c.distortion(),

@@ -223,6 +223,37 @@ TEST(CalibrationToml, WriteReadRoundTripIsBitExact) {
   EXPECT_EQ(mmc::test::readFile(file), mmc::test::readFile(again));
 }
 
+TEST(CalibrationToml, AddingCamerasOneAtATimeBuildsTheRigAndReplacesNamesakes) {
+  TemporaryFolder folder;
+  const mmc::CameraRig pose2sim = mmc::io::readCalibrationToml(kPose2SimCalibration);
+  ASSERT_GE(pose2sim.size(), 3u);
+  const fs::path file = folder.path() / "intrinsics.toml";
+  // A missing file is created with the one camera; further cameras are appended in the order added.
+  EXPECT_EQ(mmc::io::addCameraToCalibrationToml(file, pose2sim[0]).names(),
+            std::vector<std::string>{pose2sim[0].name()});
+  EXPECT_EQ(mmc::io::addCameraToCalibrationToml(file, pose2sim[1]).size(), 2u);
+  const mmc::CameraRig three = mmc::io::addCameraToCalibrationToml(file, pose2sim[2]);
+  const mmc::CameraRig read_three = mmc::io::readCalibrationToml(file);
+  ASSERT_EQ(read_three.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) expectBitwiseEqual(read_three[i], pose2sim[i]);
+  EXPECT_EQ(three.names(), read_three.names());
+  // A namesake replaces the camera (the others keep their order, the new one comes last): here camera 0
+  // recalibrated with another focal length.
+  const mmc::Camera& c = pose2sim[0];
+  const mmc::Camera recalibrated(c.name(), c.width(), c.height(), c.kind(),
+                                 {c.intrinsics().fx + 10.0, c.intrinsics().fy, c.intrinsics().cx, c.intrinsics().cy},
+                                 c.distortion(), c.rotation(), c.translation());
+  mmc::io::addCameraToCalibrationToml(file, recalibrated);
+  const mmc::CameraRig replaced = mmc::io::readCalibrationToml(file);
+  EXPECT_EQ(replaced.names(), (std::vector<std::string>{pose2sim[1].name(), pose2sim[2].name(), c.name()}));
+  EXPECT_EQ(replaced.camera(c.name()).intrinsics().fx, c.intrinsics().fx + 10.0);
+  expectBitwiseEqual(replaced[0], pose2sim[1]);
+  // An existing file that is not a calibration is an error naming it, and is left as it was.
+  const fs::path other = folder.write("notes.toml", "title = 'not a calibration'\n");
+  expectError([&] { mmc::io::addCameraToCalibrationToml(other, c); }, {other.string()});
+  EXPECT_EQ(mmc::test::readFile(other), "title = 'not a calibration'\n");
+}
+
 TEST(CalibrationToml, RoundTripOfRandomCamerasOfEveryModelKeepsOrderAndBits) {
   std::mt19937 rng(21);
   // Full-precision random doubles: every bit of the mantissa matters.

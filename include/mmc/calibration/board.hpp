@@ -156,6 +156,24 @@ inline std::vector<BoardView> readBoardViewsCsv(const std::filesystem::path& fil
   return result;
 }
 
+/// The index in `rig` of a board-view file's cam_id: the camera named "cam_<cam_id>" when the rig has one (anipose
+/// and caliscope name their cameras so), else the cam_id-th camera. Throws mmc::Error naming `file` when it is
+/// neither.
+inline int cameraIndexOfId(const CameraRig& rig, int cam_id, const std::string& file) {
+  if (const auto index = rig.indexOf("cam_" + std::to_string(cam_id))) return static_cast<int>(*index);
+  check(cam_id >= 0 && cam_id < static_cast<int>(rig.size()), file, "cam_id ", cam_id,
+        " is neither a camera named 'cam_", cam_id, "' nor an index into the calibration's ", rig.size(), " cameras");
+  return cam_id;
+}
+
+/// readBoardViewsCsv() with each view's `camera` turned from the file's cam_id into its index in `rig`
+/// (cameraIndexOfId()), ready for calibrateExtrinsics(rig, ...). Throws mmc::Error naming the file.
+inline std::vector<BoardView> readBoardViewsCsv(const std::filesystem::path& file, const CameraRig& rig) {
+  std::vector<BoardView> views = readBoardViewsCsv(file);
+  for (BoardView& view : views) view.camera = cameraIndexOfId(rig, view.camera, file.string());
+  return views;
+}
+
 /// The CSV text of `views` in the layout readBoardViewsCsv() reads (caliscope's xy_<BOARD>.csv: sync_index, cam_id,
 /// object_id = 0, keypoint_id, img_loc_x, img_loc_y, obj_loc_x, obj_loc_y, obj_loc_z), with cam_id = view.camera.
 inline std::string boardViewsCsvString(const std::vector<BoardView>& views) {

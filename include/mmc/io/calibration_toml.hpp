@@ -421,4 +421,19 @@ inline void writeCalibrationToml(const std::filesystem::path& file, const Camera
   writeFileAtomically(file, contents);
 }
 
+/// Adds `camera` to the calibration TOML `file` and returns the rig written: the file's cameras (when it exists) but
+/// a namesake of `camera`, in their order, then `camera`. Running it once per camera builds a rig's file, as
+/// `mmc calibrate intrinsics --out` does. The file's [metadata] is not kept. Throws mmc::Error naming the file (an
+/// existing file that does not read as a calibration is an error, not replaced).
+inline CameraRig addCameraToCalibrationToml(const std::filesystem::path& file, const Camera& camera) {
+  CameraRig rig;
+  if (std::filesystem::exists(file)) {
+    for (const Camera& existing : readCalibrationToml(file))
+      if (existing.name() != camera.name()) rig.add(existing);
+  }
+  rig.add(camera);
+  writeCalibrationToml(file, rig);
+  return rig;
+}
+
 }  // namespace mmc::io

@@ -15,25 +15,27 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// Sets (or, with nullopt, unsets) an environment variable and the working directory for the test's scope, and
-/// puts back what was there.
+/// Sets MMC_MODELS_DIR to `value`, or unsets it for nullopt.
+void setModelsDir(const std::optional<std::string>& value) {
+  if (value)
+    setenv("MMC_MODELS_DIR", value->c_str(), 1);
+  else
+    unsetenv("MMC_MODELS_DIR");
+}
+
+/// Sets (or, with nullopt, unsets) MMC_MODELS_DIR and the working directory for the test's scope, and puts back
+/// what was there.
 class ScopedEnvironment {
  public:
   ScopedEnvironment(const std::optional<std::string>& models_dir, const fs::path& working_directory)
       : old_directory_(fs::current_path()) {
     if (const char* old = std::getenv("MMC_MODELS_DIR")) old_models_dir_ = old;
-    if (models_dir)
-      setenv("MMC_MODELS_DIR", models_dir->c_str(), 1);
-    else
-      unsetenv("MMC_MODELS_DIR");
+    setModelsDir(models_dir);
     fs::current_path(working_directory);
   }
   ~ScopedEnvironment() {
     fs::current_path(old_directory_);
-    if (old_models_dir_)
-      setenv("MMC_MODELS_DIR", old_models_dir_->c_str(), 1);
-    else
-      unsetenv("MMC_MODELS_DIR");
+    setModelsDir(old_models_dir_);
   }
   ScopedEnvironment(const ScopedEnvironment&) = delete;
   ScopedEnvironment& operator=(const ScopedEnvironment&) = delete;

@@ -420,14 +420,15 @@ TEST(SynthGait, AWalkThatMissesItsStepsIsAnErrorNamingTheGaitKnobs) {
   const auto& model = movi87Model();
   mmc::synth::GaitConfig config;
   config.speed = 1.5;
-  config.stride_length = 2.4;  // 1.2 m steps: beyond the pattern's reach
+  config.stride_length = 2.49;  // 1.245 m steps: beyond the pattern's reach (1.2 m takes twice the cycle's amplitude)
   try {
     mmc::synth::generateWalk(model, nullptr, 1.70, config, diagonal(), 1.0, 30.0);
     ADD_FAILURE() << "no error";
   } catch (const mmc::Error& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find("[gait] speed = 1.5"), std::string::npos) << what;
-    EXPECT_NE(what.find("stride_length = 2.4,"), std::string::npos) << what;
+    EXPECT_NE(what.find("stride_length = 2.49,"), std::string::npos) << what;
+    EXPECT_NE(what.find("iterations, residual"), std::string::npos) << what;
     EXPECT_NE(what.find("impairment = none"), std::string::npos) << what;
   }
 }

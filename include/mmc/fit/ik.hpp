@@ -70,20 +70,18 @@ struct FrameIk {
 class IkSolver {
  public:
   IkSolver(const kinematics::Model<double>& model, IkOptions options)
-      : model_(&model), options_(std::move(options)), data_(model), body_sums_(model.numBodies()) {
-    int longest = 0;
-    for (int b = 0; b < model.numBodies(); ++b)
-      longest = std::max(longest, static_cast<int>(model.supportCoordinates(b).size()));
-    G_.resize(6, longest);
-    MG_.resize(6, longest);
-    Hb_.resize(longest, longest);
-    gb_.resize(longest);
+      : model_(&model),
+        options_(std::move(options)),
+        data_(model),
+        all_(model.numCoordinates(), true),
+        body_sums_(model.numBodies()) {
     const int nq = model.numCoordinates();
     for (int c = 0; c < nq; ++c)
       if (!model.coordinate(c).locked) {
         free_coordinates_.push_back(c);
       }
     findRoot();
+    setUpAssembly();
     if (options_.hard_limits)
       hard_ = costs::softJointLimits(model, 1.0, root_coordinates_);
     else if (options_.soft_limits)
@@ -108,8 +106,7 @@ class IkSolver {
   FrameIk solve(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                 const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous = nullptr) {
     checkInputs(targets, weights, q);
-    std::vector<bool> free_mask(model_->numCoordinates(), true);
-    return levenbergMarquardt(scales, offsets, targets, weights, q, previous, free_mask, nullptr);
+    return levenbergMarquardt(scales, offsets, targets, weights, q, previous, all_, nullptr);
   }
 
   /// Solves one frame without a start: the root coordinates first from the defaults on the root body's markers (all
@@ -202,11 +199,9 @@ class IkSolver {
     if (!warm.solved || warm.rms_m <= options_.restart_rms_m) return warm;
     Eigen::VectorXd cold_q;
     FrameIk cold = withoutOutliers(scales, offsets, targets, weights, cold_q, nullptr, true);
-    const std::vector<int> none(model_->numCoordinates(), -1);
-    const double warm_cost = evaluate(scales, offsets, targets, weights, q, nullptr, none, 0, nullptr, false, nullptr);
-    const double cold_cost =
-        cold.solved ? evaluate(scales, offsets, targets, weights, cold_q, nullptr, none, 0, nullptr, false, nullptr)
-                    : std::numeric_limits<double>::infinity();
+    const double warm_cost = evaluate(scales, offsets, targets, weights, q, nullptr, nullptr, false, nullptr);
+    const double cold_cost = cold.solved ? evaluate(scales, offsets, targets, weights, cold_q, nullptr, nullptr, false, nullptr)
+                                         : std::numeric_limits<double>::infinity();
     if (cold_cost < warm_cost) {
       q = cold_q;
       cold.restarted = true;
@@ -304,24 +299,48 @@ class IkSolver {
     }
   }
 
-  /// The cost at q (and, when `build`, the Gauss-Newton H and gradient g over the free coordinates of `mask`).
+  void setUpAssembly() {
+    const kinematics::Model<double>& model = *model_;
+    std::vector<bool> has_markers(model.numBodies(), false);
+    for (int b : model.bodiesWithMarkers()) has_markers[b] = true;
+    const std::vector<int>& order = model.fkOrder();  // parents before children
+    for (auto it = order.rbegin(); it != order.rend(); ++it) {
+      if (!has_markers[*it]) continue;
+      sum_bodies_.push_back(*it);
+      if (model.joint(*it).parent >= 0) has_markers[model.joint(*it).parent] = true;
+    }
+    pair_begin_.assign(model.numDofs() + 1, 0);
+    for (int d = 0; d < model.numDofs(); ++d) {
+      const kinematics::Dof& dof = model.dofs()[d];
+      pair_begin_[d] = static_cast<int>(pair_dofs_.size());
+      if (dof.coordinate < 0 || model.coordinate(dof.coordinate).locked || !has_markers[dof.joint]) continue;
+      assembly_dofs_.push_back(d);
+      for (const kinematics::SupportEntry& e : model.supportDofs(dof.joint)) {
+        const kinematics::Dof& other = model.dofs()[e.dof];
+        if (other.coordinate < 0 || model.coordinate(other.coordinate).locked) continue;
+        if (other.joint == dof.joint && e.dof > d) continue;
+        pair_dofs_.push_back(e.dof);
+      }
+    }
+    pair_begin_[model.numDofs()] = static_cast<int>(pair_dofs_.size());
+  }
+
+  /// The cost at q, with the frame's statistics into `stats` (may be null); when `sums`, also the per-body sums of the
+  /// marker terms that assemble() needs. Leaves data_ at q.
   double evaluate(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                   const Eigen::VectorXd& weights, const Eigen::VectorXd& q, const Eigen::VectorXd* previous,
-                  const std::vector<int>& index, int n, const std::vector<bool>* subset, bool build,
-                  FrameIk* stats) {
+                  const std::vector<bool>* subset, bool sums, FrameIk* stats) {
     const kinematics::Model<double>& model = *model_;
     kinematics::computeMarkers(model, data_, q.data(), scales, offsets);
-    if (build) {
-      kinematics::computeBodyJacobians(model, data_, q.data());
-      H_.setZero(n, n);
-      g_.setZero(n);
-    }
+    if (sums)
+      for (int b : sum_bodies_) body_sums_[b] = BodySums();
     const double delta = options_.huber_m, delta2 = delta * delta;
     double cost = 0.0, sum_sq = 0.0, max_d = 0.0;
     int count = 0;
     for (int m = 0; m < model.numMarkers(); ++m) {
       if (!used(targets, weights, m, subset)) continue;
-      const Eigen::Vector3d e = data_.marker_positions.col(m) - targets.col(m);
+      const Eigen::Vector3d p = data_.marker_positions.col(m);
+      const Eigen::Vector3d e = p - targets.col(m);
       const double s = e.squaredNorm();
       double rho = s, rho1 = 1.0;
       if (s > delta2) {
@@ -333,79 +352,25 @@ class IkSolver {
       sum_sq += s;
       max_d = std::max(max_d, std::sqrt(s));
       ++count;
-      if (!build) continue;
-      // Per body sums, so that the normal equations are assembled once per body, not per marker: with the body's
-      // support columns W (angular) and V (linear), marker m's Jacobian is J_m = V - [p_m]x W, hence
-      //   sum_m w_m J_m' J_m = G' [[s I, -A], [-A', B]] G,   G = [V; W],  s = sum w, A = sum w [p]x, B = sum w [p]x'[p]x
-      //   sum_m w_m J_m' e_m = V' sum w e - W' sum w [p]x' e          ([p]x' e = e x p)
+      if (!sums) continue;
+      // The Gauss-Newton terms with the robust weight rho'(s) (IRLS), summed per body (see assemble()).
       const double w = weights[m] * rho1;
-      const int b = model.marker(m).body;
-      const Eigen::Vector3d p = data_.marker_positions.col(m);
-      Eigen::Matrix3d P;
-      P << 0.0, -p.z(), p.y(), p.z(), 0.0, -p.x(), -p.y(), p.x(), 0.0;
-      BodySums& sums = body_sums_[b];
-      sums.weight += w;
-      sums.A += w * P;
-      sums.B.noalias() += (w * p.squaredNorm()) * Eigen::Matrix3d::Identity() - (w * p) * p.transpose();  // [p]x'[p]x
-      sums.e += w * e;
-      sums.pe += w * e.cross(p);
-      sums.used = true;
-    }
-    if (build) {
-      for (int b : model.bodiesWithMarkers()) {
-        BodySums& sums = body_sums_[b];
-        if (!sums.used) continue;
-        const auto& coords = model.supportCoordinates(b);
-        const int k = static_cast<int>(coords.size());
-        auto G = G_.leftCols(k);
-        G.topRows<3>() = data_.body_linear[b];
-        G.bottomRows<3>() = data_.body_angular[b];
-        Eigen::Matrix<double, 6, 6> M;
-        M.topLeftCorner<3, 3>() = sums.weight * Eigen::Matrix3d::Identity();
-        M.topRightCorner<3, 3>() = -sums.A;
-        M.bottomLeftCorner<3, 3>() = -sums.A.transpose();
-        M.bottomRightCorner<3, 3>() = sums.B;
-        // Small sizes (k <= ~16): coefficient-wise products, no GEMM blocking and no allocation.
-        auto MG = MG_.leftCols(k);
-        MG.noalias() = M.lazyProduct(G);
-        auto Hb = Hb_.topLeftCorner(k, k);
-        Hb.noalias() = G.transpose().lazyProduct(MG);
-        auto gb = gb_.head(k);
-        gb.noalias() = data_.body_linear[b].transpose().lazyProduct(sums.e);
-        gb.noalias() -= data_.body_angular[b].transpose().lazyProduct(sums.pe);
-        for (int a = 0; a < k; ++a) {
-          const int ia = index[coords[a]];
-          if (ia < 0) continue;
-          g_[ia] += gb[a];
-          for (int c = 0; c < k; ++c) {
-            const int ic = index[coords[c]];
-            if (ic >= 0) H_(ia, ic) += Hb(a, c);
-          }
-        }
-        sums = BodySums();
-      }
+      BodySums& b = body_sums_[model.marker(m).body];
+      b.weight += w;
+      b.p += w * p;
+      b.pp.noalias() += (w * p) * p.transpose();
+      b.e += w * e;
+      b.pe += w * p.cross(e);
     }
     for (const costs::CoordinateTerm& t : terms_) {
-      double d;
-      const double r = costs::CoordinateTermsCost::residual(t, q[t.coordinate], &d);
+      const double r = costs::CoordinateTermsCost::residual(t, q[t.coordinate], nullptr);
       cost += 0.5 * r * r;
-      if (build && index[t.coordinate] >= 0) {
-        H_(index[t.coordinate], index[t.coordinate]) += d * d;
-        g_[index[t.coordinate]] += d * r;
-      }
     }
-    if (previous) {
-      const double w = options_.smoothness_weight;
-      for (int c = 0; c < model.numCoordinates(); ++c) {
-        if (model.coordinate(c).locked) continue;
+    if (previous)
+      for (int c : free_coordinates_) {
         const double r = q[c] - (*previous)[c];
-        cost += 0.5 * w * r * r;
-        if (build && index[c] >= 0) {
-          H_(index[c], index[c]) += w;
-          g_[index[c]] += w * r;
-        }
+        cost += 0.5 * options_.smoothness_weight * r * r;
       }
-    }
     if (stats) {
       stats->markers = count;
       stats->rms_m = count ? std::sqrt(sum_sq / count) : FrameIk::kNaN;
@@ -415,27 +380,88 @@ class IkSolver {
     return cost;
   }
 
+  /// The Gauss-Newton H and gradient g over the n coordinates of the system (index_) at q, from the last
+  /// evaluate(..., sums = true), which must have been at the same q (data_ holds its kinematics).
+  ///
+  /// A point p on a body moved by dof d moves by v_d + w_d x p = v_d - [p]x w_d per unit rate (the dof's spatial
+  /// column (v_d, w_d), world frame), so marker m contributes to H(d, e) (both dofs on its path)
+  ///   w_m (v_e - [p]x w_e)' (v_d - [p]x w_d) = s_e' M_m s_d,   M_m = w_m [[I, -[p]x], [[p]x, [p]x'[p]x]],
+  /// and to g(d) w_m (v_d . e_m + w_d . (p x e_m)). M_m is linear in (w, w p, w p p'): summed over the markers of a
+  /// body, then over the bodies of a subtree (children before parents), the sums at the child body of d's joint
+  /// hold every marker whose path has d, and H(d, e) = s_e' M_subtree(d) s_d for each dof e on that path. So one
+  /// 6-vector M s_d per dof and one 6-dot per pair of dofs on a path (composite-rigid-body style), instead of a
+  /// k x k block per body; a coordinate with several dofs (a coupled knee) sums over them.
+  void assemble(const Eigen::VectorXd& q, const Eigen::VectorXd* previous, int n) {
+    const kinematics::Model<double>& model = *model_;
+    kinematics::computeDofColumns(model, data_, q.data());
+    for (int b : sum_bodies_) {  // children before parents
+      const int parent = model.joint(b).parent;
+      if (parent >= 0) body_sums_[parent] += body_sums_[b];
+    }
+    H_.setZero(n, n);
+    g_.setZero(n);
+    for (int d : assembly_dofs_) {
+      const int i = index_[model.dofs()[d].coordinate];
+      if (i < 0) continue;
+      const BodySums& sums = body_sums_[model.dofs()[d].joint];
+      const Eigen::Vector3d& v = data_.dof_linear[d];
+      const Eigen::Vector3d& w = data_.dof_angular[d];
+      const Eigen::Vector3d top = sums.weight * v - sums.p.cross(w);
+      const Eigen::Vector3d bottom = sums.p.cross(v) + sums.pp.trace() * w - sums.pp * w;  // [p]x'[p]x = |p|^2 I - p p'
+      g_[i] += v.dot(sums.e) + w.dot(sums.pe);
+      for (int k = pair_begin_[d]; k < pair_begin_[d + 1]; ++k) {
+        const int e = pair_dofs_[k];
+        const int j = index_[model.dofs()[e].coordinate];
+        if (j < 0) continue;
+        const double h = data_.dof_linear[e].dot(top) + data_.dof_angular[e].dot(bottom);
+        H_(i, j) += h;
+        if (e != d) H_(j, i) += h;
+      }
+    }
+    for (const costs::CoordinateTerm& t : terms_) {
+      const int i = index_[t.coordinate];
+      if (i < 0) continue;
+      double d;
+      const double r = costs::CoordinateTermsCost::residual(t, q[t.coordinate], &d);
+      H_(i, i) += d * d;
+      g_[i] += d * r;
+    }
+    if (previous)
+      for (int i = 0; i < n; ++i) {
+        const int c = coordinates_[i];
+        H_(i, i) += options_.smoothness_weight;
+        g_[i] += options_.smoothness_weight * (q[c] - (*previous)[c]);
+      }
+  }
+
+  /// index_ (coordinate -> row of the system, -1 when not solved for) and coordinates_ (the inverse) for the free
+  /// coordinates of `mask`; returns their number.
+  int setUpSystem(const std::vector<bool>& mask) {
+    index_.assign(model_->numCoordinates(), -1);
+    coordinates_.clear();
+    for (int c : free_coordinates_)
+      if (mask[c]) {
+        index_[c] = static_cast<int>(coordinates_.size());
+        coordinates_.push_back(c);
+      }
+    return static_cast<int>(coordinates_.size());
+  }
+
   FrameIk levenbergMarquardt(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                              const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous,
                              const std::vector<bool>& mask, const std::vector<bool>* subset) {
     FrameIk result;
     if (usable(targets, weights, subset) < std::min(options_.min_markers, subset ? 3 : options_.min_markers))
       return result;
-    std::vector<int> index(model_->numCoordinates(), -1);
-    std::vector<int> coordinates;
-    for (int c : free_coordinates_)
-      if (mask[c]) {
-        index[c] = static_cast<int>(coordinates.size());
-        coordinates.push_back(c);
-      }
-    const int n = static_cast<int>(coordinates.size());
-    double cost = evaluate(scales, offsets, targets, weights, q, previous, index, n, subset, true, &result);
+    const int n = setUpSystem(mask);
+    double cost = evaluate(scales, offsets, targets, weights, q, previous, subset, n > 0, &result);
     if (n == 0 || !std::isfinite(cost)) {
       result.solved = std::isfinite(cost);
       return result;
     }
+    assemble(q, previous, n);
     double lambda = 1e-3;
-    Eigen::VectorXd trial(q.size());
+    FrameIk at_trial;
     for (int it = 0; it < options_.max_iterations; ++it) {
       result.iterations = it + 1;
       bool accepted = false;
@@ -448,56 +474,71 @@ class IkSolver {
           continue;
         }
         step_ = llt_.solve(-g_);
-        trial = q;
-        for (int i = 0; i < n; ++i) trial[coordinates[i]] += step_[i];
+        trial_ = q;
+        for (int i = 0; i < n; ++i) trial_[coordinates_[i]] += step_[i];
         if (options_.hard_limits)
-          for (const costs::CoordinateTerm& t : hard_) trial[t.coordinate] = std::clamp(trial[t.coordinate], t.lower, t.upper);
-        const double trial_cost =
-            evaluate(scales, offsets, targets, weights, trial, previous, index, n, subset, false, nullptr);
+          for (const costs::CoordinateTerm& t : hard_) trial_[t.coordinate] = std::clamp(trial_[t.coordinate], t.lower, t.upper);
+        const double trial_cost = evaluate(scales, offsets, targets, weights, trial_, previous, subset, true, &at_trial);
         if (std::isfinite(trial_cost) && trial_cost <= cost) {
           accepted = true;
           const double decrease = cost - trial_cost;
-          q = trial;
+          q = trial_;
+          cost = trial_cost;
+          result.markers = at_trial.markers;
+          result.rms_m = at_trial.rms_m;
+          result.max_m = at_trial.max_m;
+          result.cost = at_trial.cost;
           lambda = std::max(lambda / 3.0, 1e-9);
-          const double max_step = step_.cwiseAbs().maxCoeff();
-          cost = evaluate(scales, offsets, targets, weights, q, previous, index, n, subset, true, &result);
           if (decrease <= options_.function_tolerance * std::max(cost, 1e-300) ||
-              max_step < options_.step_tolerance) {
+              step_.cwiseAbs().maxCoeff() < options_.step_tolerance) {
             result.solved = true;
             return result;
           }
+          assemble(q, previous, n);  // data_ and the sums are at the accepted point: no second kinematics pass
         } else {
           lambda *= 4.0;
         }
       }
       if (!accepted) break;  // no decrease along any damping: at a minimum to round-off
     }
-    evaluate(scales, offsets, targets, weights, q, previous, index, n, subset, false, &result);
     result.solved = true;
     return result;
   }
 
-  /// Per body, the weighted sums of its markers' terms in the normal equations (see evaluate()).
+  /// Per body, the weighted sums of its markers' terms in the normal equations (see assemble()); after assemble(),
+  /// of the markers of its subtree.
   struct BodySums {
     double weight = 0.0;
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero(), B = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d e = Eigen::Vector3d::Zero(), pe = Eigen::Vector3d::Zero();
-    bool used = false;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), e = Eigen::Vector3d::Zero(), pe = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d pp = Eigen::Matrix3d::Zero();
+    BodySums& operator+=(const BodySums& o) {
+      weight += o.weight;
+      p += o.p;
+      e += o.e;
+      pe += o.pe;
+      pp += o.pp;
+      return *this;
+    }
   };
 
   const kinematics::Model<double>* model_;
   IkOptions options_;
   kinematics::Data<double> data_;
   std::vector<int> free_coordinates_, root_coordinates_;
-  std::vector<bool> root_markers_;
+  std::vector<bool> root_markers_, all_;  ///< all_: every coordinate (solve()'s mask)
   std::vector<std::size_t> marker_depths_;  ///< the distinct path lengths of the marker bodies beyond the root
   int heading_ = -1;
   std::vector<costs::CoordinateTerm> terms_, hard_;
-  Eigen::MatrixXd H_, A_;
-  Eigen::VectorXd g_, step_, inliers_, gb_;
   std::vector<BodySums> body_sums_;
-  Eigen::Matrix<double, 6, Eigen::Dynamic> G_, MG_;  ///< sized for the longest support path
-  Eigen::MatrixXd Hb_;
+  /// The bodies whose subtree has markers, children before parents (the sums evaluate() fills and assemble() adds
+  /// up the tree).
+  std::vector<int> sum_bodies_;
+  /// The dofs of unlocked coordinates whose joint moves markers, and per dof d the dofs e of its H(d, e) terms,
+  /// pair_dofs_[pair_begin_[d], pair_begin_[d + 1]): those on its joint's path to the root (of its own joint: e <= d).
+  std::vector<int> assembly_dofs_, pair_begin_, pair_dofs_;
+  std::vector<int> index_, coordinates_;  ///< the system of the current solve (setUpSystem())
+  Eigen::MatrixXd H_, A_;
+  Eigen::VectorXd g_, step_, trial_, inliers_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 

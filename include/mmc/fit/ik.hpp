@@ -323,6 +323,34 @@ class IkSolver {
       }
     }
     pair_begin_[model.numDofs()] = static_cast<int>(pair_dofs_.size());
+    // The coordinates as a tree: each unlocked coordinate's parent is the unlocked coordinate before it on the path
+    // of its first joint (the topmost when its joints are on one path). H couples two coordinates only when a marker's
+    // path holds both; when every marker path is a chain of parents, H's pattern is the tree's (tree_) and
+    // dampedStepTree() applies; otherwise (a coordinate driving joints on two branches) the dense LLT.
+    const int nq = model.numCoordinates();
+    coordinate_parent_.assign(nq, -1);
+    depth_.assign(nq, 0);
+    std::vector<bool> seen(nq, false);
+    for (const kinematics::Dof& dof : model.dofs()) {
+      const int c = dof.coordinate;
+      if (c < 0 || seen[c] || model.coordinate(c).locked) continue;
+      seen[c] = true;
+      for (int a : model.supportCoordinates(dof.joint)) {
+        if (a == c) break;
+        if (model.coordinate(a).locked) continue;
+        coordinate_parent_[c] = a;
+        ++depth_[c];
+      }
+    }
+    tree_ = true;
+    for (int b : model.bodiesWithMarkers()) {
+      int above = -1;
+      for (int c : model.supportCoordinates(b)) {
+        if (model.coordinate(c).locked) continue;
+        if (coordinate_parent_[c] != above) tree_ = false;
+        above = c;
+      }
+    }
   }
 
   /// The cost at q, with the frame's statistics into `stats` (may be null); when `sums`, also the per-body sums of the
@@ -380,8 +408,8 @@ class IkSolver {
     return cost;
   }
 
-  /// The Gauss-Newton H and gradient g over the n coordinates of the system (index_) at q, from the last
-  /// evaluate(..., sums = true), which must have been at the same q (data_ holds its kinematics).
+  /// The Gauss-Newton H (into hessian_, see setUpSystem()) and gradient g_ over the n coordinates of the system at q,
+  /// from the last evaluate(..., sums = true), which must have been at the same q (data_ holds its kinematics).
   ///
   /// A point p on a body moved by dof d moves by v_d + w_d x p = v_d - [p]x w_d per unit rate (the dof's spatial
   /// column (v_d, w_d), world frame), so marker m contributes to H(d, e) (both dofs on its path)
@@ -398,24 +426,19 @@ class IkSolver {
       const int parent = model.joint(b).parent;
       if (parent >= 0) body_sums_[parent] += body_sums_[b];
     }
-    H_.setZero(n, n);
+    hessian_.setZero();
     g_.setZero(n);
-    for (int d : assembly_dofs_) {
-      const int i = index_[model.dofs()[d].coordinate];
-      if (i < 0) continue;
-      const BodySums& sums = body_sums_[model.dofs()[d].joint];
-      const Eigen::Vector3d& v = data_.dof_linear[d];
-      const Eigen::Vector3d& w = data_.dof_angular[d];
+    double* h = hessian_.data();
+    for (const SystemDof& sd : system_dofs_) {
+      const BodySums& sums = body_sums_[model.dofs()[sd.dof].joint];
+      const Eigen::Vector3d& v = data_.dof_linear[sd.dof];
+      const Eigen::Vector3d& w = data_.dof_angular[sd.dof];
       const Eigen::Vector3d top = sums.weight * v - sums.p.cross(w);
       const Eigen::Vector3d bottom = sums.p.cross(v) + sums.pp.trace() * w - sums.pp * w;  // [p]x'[p]x = |p|^2 I - p p'
-      g_[i] += v.dot(sums.e) + w.dot(sums.pe);
-      for (int k = pair_begin_[d]; k < pair_begin_[d + 1]; ++k) {
-        const int e = pair_dofs_[k];
-        const int j = index_[model.dofs()[e].coordinate];
-        if (j < 0) continue;
-        const double h = data_.dof_linear[e].dot(top) + data_.dof_angular[e].dot(bottom);
-        H_(i, j) += h;
-        if (e != d) H_(j, i) += h;
+      g_[sd.row] += v.dot(sums.e) + w.dot(sums.pe);
+      for (int k = sd.begin; k < sd.end; ++k) {
+        const SystemPair& pair = system_pairs_[k];
+        h[pair.slot] += pair.factor * (data_.dof_linear[pair.dof].dot(top) + data_.dof_angular[pair.dof].dot(bottom));
       }
     }
     for (const costs::CoordinateTerm& t : terms_) {
@@ -423,28 +446,123 @@ class IkSolver {
       if (i < 0) continue;
       double d;
       const double r = costs::CoordinateTermsCost::residual(t, q[t.coordinate], &d);
-      H_(i, i) += d * d;
+      h[diagonalSlot(i, n)] += d * d;
       g_[i] += d * r;
     }
     if (previous)
       for (int i = 0; i < n; ++i) {
         const int c = coordinates_[i];
-        H_(i, i) += options_.smoothness_weight;
+        h[diagonalSlot(i, n)] += options_.smoothness_weight;
         g_[i] += options_.smoothness_weight * (q[c] - (*previous)[c]);
       }
   }
 
   /// index_ (coordinate -> row of the system, -1 when not solved for) and coordinates_ (the inverse) for the free
-  /// coordinates of `mask`; returns their number.
+  /// coordinates of `mask`, and where assemble() puts each term of H: with a tree-structured H (tree_) rows are
+  /// ordered parents before children and hessian_ holds the diagonal, then per row its entries in the columns of its
+  /// ancestors (ancestors_[row_begin_[i], row_begin_[i + 1]), nearest first); otherwise the lower triangle of the
+  /// dense n x n matrix (column-major). Returns n.
   int setUpSystem(const std::vector<bool>& mask) {
-    index_.assign(model_->numCoordinates(), -1);
+    const kinematics::Model<double>& model = *model_;
+    index_.assign(model.numCoordinates(), -1);
     coordinates_.clear();
     for (int c : free_coordinates_)
-      if (mask[c]) {
-        index_[c] = static_cast<int>(coordinates_.size());
-        coordinates_.push_back(c);
+      if (mask[c]) coordinates_.push_back(c);
+    if (tree_)
+      std::stable_sort(coordinates_.begin(), coordinates_.end(), [&](int a, int b) { return depth_[a] < depth_[b]; });
+    const int n = static_cast<int>(coordinates_.size());
+    for (int i = 0; i < n; ++i) index_[coordinates_[i]] = i;
+    row_begin_.assign(1, 0);
+    ancestors_.clear();
+    if (tree_) {
+      for (int i = 0; i < n; ++i) {
+        for (int p = coordinate_parent_[coordinates_[i]]; p >= 0; p = coordinate_parent_[p])
+          if (index_[p] >= 0) ancestors_.push_back(index_[p]);
+        row_begin_.push_back(static_cast<int>(ancestors_.size()));
       }
-    return static_cast<int>(coordinates_.size());
+      hessian_.resize(n + static_cast<Eigen::Index>(ancestors_.size()));
+      diagonal_.resize(n);
+      packed_.resize(ancestors_.size());
+    } else {
+      hessian_.resize(static_cast<Eigen::Index>(n) * n);
+    }
+    system_dofs_.clear();
+    system_pairs_.clear();
+    for (int d : assembly_dofs_) {
+      const int i = index_[model.dofs()[d].coordinate];
+      if (i < 0) continue;
+      SystemDof sd{d, i, static_cast<int>(system_pairs_.size()), 0};
+      for (int k = pair_begin_[d]; k < pair_begin_[d + 1]; ++k) {
+        const int e = pair_dofs_[k];
+        const int j = index_[model.dofs()[e].coordinate];
+        if (j < 0) continue;
+        // H(d, e) and, for two dofs of one coordinate, H(e, d) in the same diagonal entry.
+        system_pairs_.push_back({e, slot(i, j, n), i == j && e != d ? 2.0 : 1.0});
+      }
+      sd.end = static_cast<int>(system_pairs_.size());
+      system_dofs_.push_back(sd);
+    }
+    return n;
+  }
+
+  /// Where H(i, j) is in hessian_: in the lower triangle, or when tree_ in the row of the deeper of the two (one is
+  /// an ancestor of the other; the ancestor has the lower row, rows being ordered by depth).
+  int slot(int i, int j, int n) const {
+    const int row = std::max(i, j), column = std::min(i, j);
+    if (!tree_) return column * n + row;
+    if (i == j) return i;
+    for (int t = row_begin_[row]; t < row_begin_[row + 1]; ++t)
+      if (ancestors_[t] == column) return n + t;
+    throw Error("IkSolver", str("coordinates ", model_->coordinate(coordinates_[i]).name, " and ",
+                                model_->coordinate(coordinates_[j]).name, " share a path but neither is above the other"));
+  }
+  int diagonalSlot(int i, int n) const { return tree_ ? i : i * n + i; }
+
+  /// The damped step: step_ solves (H + lambda diag(H)) step = -g; false when that matrix is not positive definite.
+  bool dampedStep(double lambda, int n) {
+    if (tree_) return dampedStepTree(lambda, n);
+    A_ = Eigen::Map<const Eigen::MatrixXd>(hessian_.data(), n, n);  // the lower triangle holds H
+    for (int i = 0; i < n; ++i) A_(i, i) += lambda * std::max(A_(i, i), 1e-9) + 1e-12;
+    llt_.compute(A_);
+    if (llt_.info() != Eigen::Success) return false;
+    step_ = llt_.solve(-g_);
+    return true;
+  }
+
+  /// dampedStep() for a tree-structured H (an entry off the diagonal only between a row and a row above it in the
+  /// tree): Featherstone's LTL factorisation A = L' L ("Efficient factorization of the joint-space inertia matrix
+  /// for branched kinematic trees", IJRR 2005), which has no fill-in, in sum over rows of depth^2 / 2
+  /// multiply-adds instead of n^3 / 6. L is stored as hessian_: a diagonal and per row, contiguous, its entries in
+  /// the columns of its ancestors, so that eliminating a row updates each ancestor's row with one contiguous axpy.
+  bool dampedStepTree(double lambda, int n) {
+    for (int k = 0; k < n; ++k) diagonal_[k] = hessian_[k] + lambda * std::max(hessian_[k], 1e-9) + 1e-12;
+    std::copy(hessian_.data() + n, hessian_.data() + hessian_.size(), packed_.begin());
+    double* L = packed_.data();
+    for (int k = n - 1; k >= 0; --k) {
+      if (!(diagonal_[k] > 0.0)) return false;
+      const double d = std::sqrt(diagonal_[k]), inverse = 1.0 / d;
+      diagonal_[k] = d;
+      double* row = L + row_begin_[k];
+      const int* above = ancestors_.data() + row_begin_[k];
+      const int m = row_begin_[k + 1] - row_begin_[k];
+      for (int t = 0; t < m; ++t) row[t] *= inverse;
+      for (int t = 0; t < m; ++t) {  // ancestor i = above[t]: its own ancestors are the row's from t + 1 on
+        const double l = row[t];
+        diagonal_[above[t]] -= l * l;
+        double* target = L + row_begin_[above[t]] - (t + 1);
+        for (int u = t + 1; u < m; ++u) target[u] -= l * row[u];
+      }
+    }
+    step_ = -g_;  // L' y = -g (rows from the leaves up), then L x = y (from the root down)
+    for (int i = n - 1; i >= 0; --i) {
+      step_[i] /= diagonal_[i];
+      for (int t = row_begin_[i]; t < row_begin_[i + 1]; ++t) step_[ancestors_[t]] -= L[t] * step_[i];
+    }
+    for (int i = 0; i < n; ++i) {
+      for (int t = row_begin_[i]; t < row_begin_[i + 1]; ++t) step_[i] -= L[t] * step_[ancestors_[t]];
+      step_[i] /= diagonal_[i];
+    }
+    return true;
   }
 
   FrameIk levenbergMarquardt(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
@@ -466,14 +584,10 @@ class IkSolver {
       result.iterations = it + 1;
       bool accepted = false;
       for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
-        A_ = H_;
-        for (int i = 0; i < n; ++i) A_(i, i) += lambda * std::max(H_(i, i), 1e-9) + 1e-12;
-        llt_.compute(A_);
-        if (llt_.info() != Eigen::Success) {
+        if (!dampedStep(lambda, n)) {
           lambda *= 10.0;
           continue;
         }
-        step_ = llt_.solve(-g_);
         trial_ = q;
         for (int i = 0; i < n; ++i) trial_[coordinates_[i]] += step_[i];
         if (options_.hard_limits)
@@ -536,8 +650,24 @@ class IkSolver {
   /// The dofs of unlocked coordinates whose joint moves markers, and per dof d the dofs e of its H(d, e) terms,
   /// pair_dofs_[pair_begin_[d], pair_begin_[d + 1]): those on its joint's path to the root (of its own joint: e <= d).
   std::vector<int> assembly_dofs_, pair_begin_, pair_dofs_;
-  std::vector<int> index_, coordinates_;  ///< the system of the current solve (setUpSystem())
-  Eigen::MatrixXd H_, A_;
+  /// Per coordinate its parent in the coordinate tree (-1: none) and its depth there (see setUpAssembly()).
+  std::vector<int> coordinate_parent_, depth_;
+  bool tree_ = false;  ///< H has the tree's pattern: dampedStepTree() instead of the dense LLT
+  /// The system of the current solve (setUpSystem()): per dof of a solved coordinate its row and its pairs, each
+  /// the other dof, the slot of their term in hessian_ and its multiplicity.
+  struct SystemDof {
+    int dof, row, begin, end;
+  };
+  struct SystemPair {
+    int dof, slot;
+    double factor;
+  };
+  std::vector<int> index_, coordinates_, row_begin_, ancestors_;
+  std::vector<SystemDof> system_dofs_;
+  std::vector<SystemPair> system_pairs_;
+  std::vector<double> packed_;  ///< dampedStepTree()'s L off the diagonal
+  Eigen::VectorXd hessian_, diagonal_;
+  Eigen::MatrixXd A_;
   Eigen::VectorXd g_, step_, trial_, inliers_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };

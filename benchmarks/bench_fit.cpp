@@ -407,17 +407,27 @@ void BM_TrackingIkFrame(benchmark::State& state) {
   std::vector<Eigen::VectorXd> weights(markers.frames);
   for (int f = 0; f < markers.frames; ++f)
     fit::frameTargets(model, markers, binding, f, 0.0, targets[f], weights[f]);
-  Eigen::VectorXd q;
+  // As trackTrial: the start extrapolated from the previous two frames (the first frame after a cold one: the previous).
+  Eigen::VectorXd q, before, last;
   solver.solveCold(scales.data(), offsets.data(), targets[0], weights[0], q);
   int f = 0;
+  bool have_before = false;
   long iterations = 0;
   for (auto _ : state) {
     f = (f + 1) % markers.frames;
-    if (f == 0) solver.solveCold(scales.data(), offsets.data(), targets[0], weights[0], q);
-    iterations += solver.track(scales.data(), offsets.data(), targets[f], weights[f], q, true).iterations;
+    if (f == 0) {
+      solver.solveCold(scales.data(), offsets.data(), targets[0], weights[0], q);
+      have_before = false;
+    }
+    last = q;
+    iterations +=
+        solver.track(scales.data(), offsets.data(), targets[f], weights[f], q, true, have_before ? &before : nullptr)
+            .iterations;
+    before.swap(last);
+    have_before = true;
   }
   state.counters["LM iterations"] = benchmark::Counter(static_cast<double>(iterations), benchmark::Counter::kAvgIterations);
-  state.SetLabel("87 markers, 40 coordinates, warm start from the previous frame");
+  state.SetLabel("87 markers, 40 coordinates, warm start extrapolated from the previous two frames");
 }
 BENCHMARK(BM_TrackingIkFrame)->Unit(benchmark::kMicrosecond);
 

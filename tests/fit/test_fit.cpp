@@ -464,5 +464,161 @@ TEST(FitSubject, RefusesTrialsWithoutModelMarkers) {
   EXPECT_THROW(fit::fitSubject(movi(), {}), Error);
 }
 
+// --- tracking -----------------------------------------------------------------------------------------------------
+
+/// The test motion's exact markers on the model's own subject, frame by frame as trackTrial gives them to track().
+struct TrackingCase {
+  const kinematics::Model<double>& model = movi();
+  Motion motion = testMotion(model, 30, 30.0);
+  Eigen::Matrix3Xd scales = Eigen::Matrix3Xd::Ones(3, model.numScaleGroups());
+  Eigen::Matrix3Xd offsets = model.markerOffsets();
+  std::vector<Eigen::Matrix3Xd> targets;
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(model.numMarkers());
+
+  TrackingCase() {
+    kinematics::Data<double> data(model);
+    for (int f = 0; f < motion.frames; ++f) {
+      const Eigen::VectorXd q = motion.row(f);
+      kinematics::computeMarkers(model, data, q.data(), scales.data(), offsets.data());
+      targets.push_back(data.marker_positions);
+    }
+  }
+};
+
+TEST(IkSolver, TrackingFromTheTwoFramesBeforeStartsAtTheConstantVelocityPrediction) {
+  TrackingCase c;
+  IkCase measure;  // its maxCoordinateError over the observed coordinates
+  // No iteration (and no restart, no outlier): track() returns its start.
+  fit::IkOptions start_only;
+  start_only.max_iterations = 0;
+  start_only.restart_rms_m = INFINITY;
+  start_only.outlier_m = INFINITY;
+  fit::IkSolver starts(c.model, start_only);
+  double previous_error = 0.0, predicted_error = 0.0;
+  for (int f = 2; f < c.motion.frames; ++f) {
+    const Eigen::VectorXd truth = c.motion.row(f), previous = c.motion.row(f - 1), before = c.motion.row(f - 2);
+    Eigen::VectorXd q = previous;
+    const fit::FrameIk r = starts.track(c.scales.data(), c.offsets.data(), c.targets[f], c.weights, q, true, &before);
+    ASSERT_TRUE(r.solved) << f;
+    EXPECT_LT((q - (2.0 * previous - before)).cwiseAbs().maxCoeff(), 1e-12) << f;
+    previous_error = std::max(previous_error, measure.maxCoordinateError(previous, truth));
+    predicted_error = std::max(predicted_error, measure.maxCoordinateError(q, truth));
+  }
+  // Measured on the test motion (0.9 Hz sinusoids at 30 fps): at worst the previous frame 5.9 deg from the truth,
+  // the prediction 1.1 deg (a sinusoid's second difference over its first: 2 pi 0.9 / 30 = 0.19).
+  EXPECT_GT(previous_error, 0.09);
+  EXPECT_LT(predicted_error, 0.25 * previous_error);
+
+  // Tracking the whole motion from its exact markers, each frame extrapolated from the two before, by hand and by
+  // trackTrial (which does the same): the true poses, with the same iterations.
+  fit::IkSolver solver(c.model, {});
+  Eigen::VectorXd q = c.model.defaultCoordinates(), before, last;
+  std::vector<int> iterations;
+  for (int f = 0; f < c.motion.frames; ++f) {
+    last = q;
+    const fit::FrameIk r =
+        solver.track(c.scales.data(), c.offsets.data(), c.targets[f], c.weights, q, f > 0, f >= 2 ? &before : nullptr);
+    before.swap(last);
+    ASSERT_TRUE(r.solved) << f;
+    EXPECT_FALSE(f > 0 && r.restarted) << f;
+    EXPECT_LT(measure.maxCoordinateError(q, c.motion.row(f)), 1e-6) << f;
+    iterations.push_back(r.iterations);
+  }
+  const Subject subject = [&] {
+    std::vector<std::string> groups, markers;
+    for (int g = 0; g < c.model.numScaleGroups(); ++g) groups.push_back(c.model.scaleGroupName(g));
+    for (const auto& m : c.model.markers()) markers.push_back(m.name);
+    Subject s(groups, markers);
+    s.marker_offsets = c.offsets;
+    return s;
+  }();
+  const MarkerTrajectories trajectories = exactMarkers(c.model, c.motion, subject);
+  const fit::TrialFit trial = fit::trackTrial(c.model, c.scales, c.offsets, trajectories,
+                                              fit::bindMarkers(c.model, trajectories, "test"), {});
+  ASSERT_EQ(trial.solved_frames, c.motion.frames);
+  for (int f = 0; f < c.motion.frames; ++f) {
+    EXPECT_EQ(trial.frames[f].iterations, iterations[f]) << f;
+    EXPECT_LT(measure.maxCoordinateError(trial.motion.row(f), c.motion.row(f)), 1e-6) << f;
+  }
+}
+
+TEST(IkSolver, TrackingKeepsTheStartWhenThePredictionFitsWorseOrTheFrameCannotBeSolved) {
+  TrackingCase c;
+  IkCase measure;
+  const Eigen::VectorXd start = c.motion.row(9), truth = c.motion.row(10);
+  // `before` 0.4 rad and 0.2 m away on every coordinate: the prediction is far worse than the start, which is kept,
+  // so the solve is exactly the one without a prediction.
+  Eigen::VectorXd misleading = start;
+  for (int k = 0; k < misleading.size(); ++k) misleading[k] += c.model.coordinate(k).rotational ? 0.4 : 0.2;
+  fit::IkSolver solver(c.model, {});
+  Eigen::VectorXd plain = start, predicted = start;
+  const fit::FrameIk a = solver.track(c.scales.data(), c.offsets.data(), c.targets[10], c.weights, plain, true);
+  const fit::FrameIk b =
+      solver.track(c.scales.data(), c.offsets.data(), c.targets[10], c.weights, predicted, true, &misleading);
+  ASSERT_TRUE(a.solved && b.solved);
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(plain, predicted);
+  EXPECT_LT(measure.maxCoordinateError(predicted, truth), 1e-6);
+  // A heading a turn away in `before` is the same heading: the prediction is the one from the wrapped difference.
+  Eigen::VectorXd turned = c.motion.row(8), wrapped = start;
+  turned[c.model.findCoordinate("pelvis_rotation")] -= 6.283185307179586;
+  const fit::FrameIk w = solver.track(c.scales.data(), c.offsets.data(), c.targets[10], c.weights, wrapped, true, &turned);
+  ASSERT_TRUE(w.solved);
+  EXPECT_LT(measure.maxCoordinateError(wrapped, truth), 1e-6);
+  EXPECT_NEAR(wrapped[c.model.findCoordinate("pelvis_rotation")], truth[c.model.findCoordinate("pelvis_rotation")], 1e-6);
+  // Too few markers: not solved, the start left as given (not the prediction).
+  Eigen::VectorXd few = Eigen::VectorXd::Zero(c.model.numMarkers()), kept = start;
+  few.head(4).setOnes();
+  const Eigen::VectorXd before = c.motion.row(8);
+  EXPECT_FALSE(solver.track(c.scales.data(), c.offsets.data(), c.targets[10], few, kept, true, &before).solved);
+  EXPECT_EQ(kept, start);
+}
+
+TEST(IkSolver, RecoversKnownPosesOfAModelWithACoordinateOnTwoBranches) {
+  // A floating base with two arms; "both" turns a joint on each arm, so the normal equations couple the two branches
+  // (the dense factorisation, not the tree one).
+  using J = kinematics::Joint<double>;
+  kinematics::Model<double> model;
+  for (const char* name : {"tx", "ty", "tz", "rx", "ry", "rz"}) model.addCoordinate({name, 0.0, -4.0, 4.0, false, true});
+  for (const char* name : {"left", "right", "both"}) model.addCoordinate({name, 0.0, -3.0, 3.0, false, true});
+  for (int c = 0; c < 3; ++c) model.mutableCoordinate(c).rotational = false;
+  kinematics::Transform<double> at;
+  const int base = model.addBody("base", J::floating(at, 0));
+  auto child = [&](const char* name, int parent, const Eigen::Vector3d& where, const Eigen::Vector3d& axis, int c,
+                   const kinematics::AxisFunction<double>& f = kinematics::AxisFunction<double>::identity()) {
+    kinematics::Transform<double> placement;
+    placement.t = where;
+    J j = J::revolute(placement, axis, c, f);
+    j.parent = parent;
+    return model.addBody(name, j);
+  };
+  const int arm_l = child("arm_l", base, {0.3, 0.0, 0.1}, Eigen::Vector3d::UnitZ(), 6);
+  const int hand_l = child("hand_l", arm_l, {0.4, 0.0, 0.0}, Eigen::Vector3d::UnitX(), 8);
+  const int arm_r = child("arm_r", base, {-0.3, 0.0, 0.1}, Eigen::Vector3d::UnitZ(), 7);
+  const int hand_r = child("hand_r", arm_r, {-0.4, 0.0, 0.0}, Eigen::Vector3d(0.2, 1.0, 0.1), 8,
+                           kinematics::AxisFunction<double>::linear(-0.5, 0.1));
+  for (int b : {base, arm_l, hand_l, arm_r, hand_r})
+    for (int k = 0; k < 3; ++k)
+      model.addMarker({model.bodyName(b) + "_" + std::to_string(k), b,
+                       Eigen::Vector3d(0.05 * (k + 1), k == 1 ? 0.08 : -0.03, k == 2 ? 0.1 : 0.02),
+                       kinematics::MarkerKind::Tracking, 1.0});
+  kinematics::Data<double> data(model);
+  const Eigen::Matrix3Xd offsets = model.markerOffsets();
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  fit::IkSolver solver(model, {});
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::VectorXd truth(model.numCoordinates()), q(model.numCoordinates());
+    for (int c = 0; c < truth.size(); ++c) truth[c] = (c < 3 ? 0.5 : 1.0) * u(rng);
+    kinematics::computeMarkers<double>(model, data, truth.data(), nullptr, offsets.data());
+    const Eigen::Matrix3Xd targets = data.marker_positions;
+    for (int c = 0; c < q.size(); ++c) q[c] = truth[c] + (c % 2 ? 0.1 : -0.1);
+    const fit::FrameIk r = solver.solve(nullptr, offsets.data(), targets, Eigen::VectorXd::Ones(model.numMarkers()), q);
+    ASSERT_TRUE(r.solved) << trial;
+    EXPECT_LT(r.rms_m, 1e-7) << trial;
+    EXPECT_LT((q - truth).cwiseAbs().maxCoeff(), 1e-6) << trial;
+  }
+}
+
 }  // namespace
 }  // namespace mmc

@@ -185,23 +185,32 @@ class IkSolver {
 
   /// Tracking: a warm start from `q`, and a cold solve as well when the warm one ends above restart_rms_m; in
   /// either, markers beyond outlier_m dropped and the frame solved again. The better of warm and cold (by the cost
-  /// of all the frame's markers) is kept.
+  /// of all the frame's markers) is kept. `before` (may be null) is the solution of the frame before the one `q`
+  /// holds: the warm start is then extrapolated at constant velocity, q + (q - before) (rotations by their
+  /// difference wrapped to +-pi, inside the range with hard_limits), where that fits this frame's markers better
+  /// than q. Not solved (too few markers): `q` is left as it was given.
   FrameIk track(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
-                const Eigen::VectorXd& weights, Eigen::VectorXd& q, bool have_start) {
+                const Eigen::VectorXd& weights, Eigen::VectorXd& q, bool have_start,
+                const Eigen::VectorXd* before = nullptr) {
     if (!have_start) {
       FrameIk r = withoutOutliers(scales, offsets, targets, weights, q, nullptr, true);
       r.restarted = true;
       return r;
     }
-    const Eigen::VectorXd previous = q;
-    FrameIk warm = withoutOutliers(scales, offsets, targets, weights, q,
-                                   options_.smoothness_weight > 0.0 ? &previous : nullptr, false);
+    checkInputs(targets, weights, q);
+    previous_ = q;
+    const Eigen::VectorXd* previous = options_.smoothness_weight > 0.0 ? &previous_ : nullptr;
+    const bool predicted = before && predict(scales, offsets, targets, weights, q, previous, *before);
+    FrameIk warm =
+        withoutOutliers(scales, offsets, targets, weights, q, previous, false, predicted ? &start_ : nullptr);
+    if (!warm.solved) q = previous_;
     if (!warm.solved || warm.rms_m <= options_.restart_rms_m) return warm;
     Eigen::VectorXd cold_q;
     FrameIk cold = withoutOutliers(scales, offsets, targets, weights, cold_q, nullptr, true);
     const double warm_cost = evaluate(scales, offsets, targets, weights, q, nullptr, nullptr, false, nullptr);
-    const double cold_cost = cold.solved ? evaluate(scales, offsets, targets, weights, cold_q, nullptr, nullptr, false, nullptr)
-                                         : std::numeric_limits<double>::infinity();
+    const double cold_cost = cold.solved
+                                 ? evaluate(scales, offsets, targets, weights, cold_q, nullptr, nullptr, false, nullptr)
+                                 : std::numeric_limits<double>::infinity();
     if (cold_cost < warm_cost) {
       q = cold_q;
       cold.restarted = true;
@@ -213,11 +222,41 @@ class IkSolver {
   }
 
  private:
+  /// track()'s constant-velocity start: q becomes q + (q - before) when that lowers the frame's cost; true then,
+  /// with its evaluation in data_, the body sums and start_ (what levenbergMarquardt() would compute first).
+  bool predict(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
+               const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous,
+               const Eigen::VectorXd& before) {
+    check(before.size() == q.size(), "IkSolver::track", "expected ", q.size(), " coordinates before the start, got ",
+          before.size());
+    predicted_ = q;
+    for (int c : free_coordinates_) {
+      const double velocity = q[c] - before[c];
+      predicted_[c] += model_->coordinate(c).rotational ? std::remainder(velocity, 6.283185307179586) : velocity;
+    }
+    holdInRange(predicted_);
+    if (!predicted_.allFinite() || usable(targets, weights, nullptr) < options_.min_markers) return false;
+    const double at_q = evaluate(scales, offsets, targets, weights, q, previous, nullptr, false, nullptr);
+    start_ = FrameIk();
+    if (!(evaluate(scales, offsets, targets, weights, predicted_, previous, nullptr, true, &start_) < at_q))
+      return false;
+    q = predicted_;
+    return true;
+  }
+
   /// solve() or solveCold(), then the markers beyond outlier_m dropped and the frame solved again from there.
+  /// With hard_limits, the coordinates clamped into their ranges.
+  void holdInRange(Eigen::VectorXd& q) const {
+    if (options_.hard_limits)
+      for (const costs::CoordinateTerm& t : hard_) q[t.coordinate] = std::clamp(q[t.coordinate], t.lower, t.upper);
+  }
+
+  /// `evaluated` (warm only, may be null): q's evaluation is in data_ and the body sums (see levenbergMarquardt()).
   FrameIk withoutOutliers(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                           const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous,
-                          bool cold) {
-    FrameIk r = cold ? solveCold(scales, offsets, targets, weights, q) : solve(scales, offsets, targets, weights, q, previous);
+                          bool cold, const FrameIk* evaluated = nullptr) {
+    FrameIk r = cold ? solveCold(scales, offsets, targets, weights, q)
+                     : levenbergMarquardt(scales, offsets, targets, weights, q, previous, all_, nullptr, evaluated);
     if (!r.solved || !(r.max_m > options_.outlier_m)) return r;
     // data_ holds the markers at q (the last evaluation of the solve).
     kinematics::computeMarkers(*model_, data_, q.data(), scales, offsets);
@@ -514,7 +553,8 @@ class IkSolver {
     for (int t = row_begin_[row]; t < row_begin_[row + 1]; ++t)
       if (ancestors_[t] == column) return n + t;
     throw Error("IkSolver", str("coordinates ", model_->coordinate(coordinates_[i]).name, " and ",
-                                model_->coordinate(coordinates_[j]).name, " share a path but neither is above the other"));
+                                model_->coordinate(coordinates_[j]).name,
+                                " share a path but neither is above the other"));
   }
   int diagonalSlot(int i, int n) const { return tree_ ? i : i * n + i; }
 
@@ -565,14 +605,19 @@ class IkSolver {
     return true;
   }
 
+  /// `evaluated` (may be null): data_ and the body sums hold evaluate(q, previous, subset, sums = true) already,
+  /// with these statistics.
   FrameIk levenbergMarquardt(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                              const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous,
-                             const std::vector<bool>& mask, const std::vector<bool>* subset) {
+                             const std::vector<bool>& mask, const std::vector<bool>* subset,
+                             const FrameIk* evaluated = nullptr) {
     FrameIk result;
     if (usable(targets, weights, subset) < std::min(options_.min_markers, subset ? 3 : options_.min_markers))
       return result;
     const int n = setUpSystem(mask);
-    double cost = evaluate(scales, offsets, targets, weights, q, previous, subset, n > 0, &result);
+    if (evaluated) result = *evaluated;
+    double cost = evaluated ? evaluated->cost
+                            : evaluate(scales, offsets, targets, weights, q, previous, subset, n > 0, &result);
     if (n == 0 || !std::isfinite(cost)) {
       result.solved = std::isfinite(cost);
       return result;
@@ -590,9 +635,9 @@ class IkSolver {
         }
         trial_ = q;
         for (int i = 0; i < n; ++i) trial_[coordinates_[i]] += step_[i];
-        if (options_.hard_limits)
-          for (const costs::CoordinateTerm& t : hard_) trial_[t.coordinate] = std::clamp(trial_[t.coordinate], t.lower, t.upper);
-        const double trial_cost = evaluate(scales, offsets, targets, weights, trial_, previous, subset, true, &at_trial);
+        holdInRange(trial_);
+        const double trial_cost =
+            evaluate(scales, offsets, targets, weights, trial_, previous, subset, true, &at_trial);
         if (std::isfinite(trial_cost) && trial_cost <= cost) {
           accepted = true;
           const double decrease = cost - trial_cost;
@@ -668,7 +713,8 @@ class IkSolver {
   std::vector<double> packed_;  ///< dampedStepTree()'s L off the diagonal
   Eigen::VectorXd hessian_, diagonal_;
   Eigen::MatrixXd A_;
-  Eigen::VectorXd g_, step_, trial_, inliers_;
+  Eigen::VectorXd g_, step_, trial_, inliers_, previous_, predicted_;
+  FrameIk start_;  ///< the evaluation of track()'s predicted start
   Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 

@@ -183,7 +183,8 @@ inline double estimateOverallScale(const kinematics::Model<double>& model,
 }
 
 /// Tracking IK of every frame of one trial for a known subject (scales 3 x groups, offsets 3 x markers, model
-/// order): warm-started from the previous solved frame, cold where there is none or tracking is lost.
+/// order): warm-started from the previous solved frame (extrapolated at constant velocity from the two frames before
+/// when both were solved, IkSolver::track), cold where there is none or tracking is lost.
 inline TrialFit trackTrial(const kinematics::Model<double>& model, const Eigen::Matrix3Xd& scales,
                            const Eigen::Matrix3Xd& offsets, const MarkerTrajectories& trajectories,
                            const MarkerBinding& binding, const FitOptions& options,
@@ -196,13 +197,18 @@ inline TrialFit trackTrial(const kinematics::Model<double>& model, const Eigen::
   out.motion = Motion(trajectories.frames, names, trajectories.fps);
   IkSolver solver(model, options.ik);
   Eigen::Matrix3Xd targets;
-  Eigen::VectorXd weights, q = model.defaultCoordinates();
+  Eigen::VectorXd weights, q = model.defaultCoordinates(), before, last;
   bool have_start = false;
+  int run = 0;  // solved frames in a row just before f: from two on, the start is extrapolated from the last two
   double sum_sq = 0.0;
   long count = 0;
   for (int f = 0; f < trajectories.frames; ++f) {
     frameTargets(model, trajectories, binding, f, options.min_confidence, targets, weights);
-    FrameIk r = solver.track(scales.data(), offsets.data(), targets, weights, q, have_start);
+    last = q;
+    FrameIk r =
+        solver.track(scales.data(), offsets.data(), targets, weights, q, have_start, run >= 2 ? &before : nullptr);
+    run = r.solved ? run + 1 : 0;
+    before.swap(last);
     if (r.solved) {
       out.motion.row(f) = q;
       ++out.solved_frames;

@@ -232,7 +232,8 @@ class IkSolver {
     predicted_ = q;
     for (int c : free_coordinates_) {
       const double velocity = q[c] - before[c];
-      predicted_[c] += model_->coordinate(c).rotational ? std::remainder(velocity, 6.283185307179586) : velocity;
+      const bool wrap = model_->coordinate(c).rotational && std::abs(velocity) > 3.141592653589793;
+      predicted_[c] += wrap ? std::remainder(velocity, 6.283185307179586) : velocity;
     }
     holdInRange(predicted_);
     if (!predicted_.allFinite() || usable(targets, weights, nullptr) < options_.min_markers) return false;
@@ -402,7 +403,7 @@ class IkSolver {
     if (sums)
       for (int b : sum_bodies_) body_sums_[b] = BodySums();
     const double delta = options_.huber_m, delta2 = delta * delta;
-    double cost = 0.0, sum_sq = 0.0, max_d = 0.0;
+    double cost = 0.0, sum_sq = 0.0, max_sq = 0.0;
     int count = 0;
     for (int m = 0; m < model.numMarkers(); ++m) {
       if (!used(targets, weights, m, subset)) continue;
@@ -417,7 +418,7 @@ class IkSolver {
       }
       cost += 0.5 * weights[m] * rho;
       sum_sq += s;
-      max_d = std::max(max_d, std::sqrt(s));
+      max_sq = std::max(max_sq, s);
       ++count;
       if (!sums) continue;
       // The Gauss-Newton terms with the robust weight rho'(s) (IRLS), summed per body (see assemble()).
@@ -441,7 +442,7 @@ class IkSolver {
     if (stats) {
       stats->markers = count;
       stats->rms_m = count ? std::sqrt(sum_sq / count) : FrameIk::kNaN;
-      stats->max_m = count ? max_d : FrameIk::kNaN;
+      stats->max_m = count ? std::sqrt(max_sq) : FrameIk::kNaN;
       stats->cost = cost;
     }
     return cost;
@@ -502,6 +503,8 @@ class IkSolver {
   /// ancestors (ancestors_[row_begin_[i], row_begin_[i + 1]), nearest first); otherwise the lower triangle of the
   /// dense n x n matrix (column-major). Returns n.
   int setUpSystem(const std::vector<bool>& mask) {
+    if (mask == system_mask_) return static_cast<int>(coordinates_.size());  // tracking: all coordinates every frame
+    system_mask_ = mask;
     const kinematics::Model<double>& model = *model_;
     index_.assign(model.numCoordinates(), -1);
     coordinates_.clear();
@@ -707,6 +710,7 @@ class IkSolver {
     int dof, slot;
     double factor;
   };
+  std::vector<bool> system_mask_;  ///< the mask the system was set up for
   std::vector<int> index_, coordinates_, row_begin_, ancestors_;
   std::vector<SystemDof> system_dofs_;
   std::vector<SystemPair> system_pairs_;

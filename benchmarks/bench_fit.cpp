@@ -4,7 +4,8 @@
 // solver-settings table (linear solver, trust region, analytic vs autodiff, threads), the OpenSim IK comparisons on
 // real marker data (OpenSim's Rajagopal walking trial, Pose2Sim's Balancing trial: per coordinate against OpenSim's
 // results; --opensim prints only these), then Google Benchmark timings of the whole subject fit of a 10 s trial, of one warm-started tracking IK
-// frame and of IK over OpenSim's walking trial on its .osim model.
+// frame (IkSolver, and for comparison the same frame as a Ceres problem with the analytic or the autodiff marker
+// residual) and of IK over OpenSim's walking trial on its .osim model.
 #include "common.hpp"
 
 #include <mmc/fit/subject_fit.hpp>
@@ -394,34 +395,50 @@ void BM_SubjectFit(benchmark::State& state) {
 }
 BENCHMARK(BM_SubjectFit)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-void BM_TrackingIkFrame(benchmark::State& state) {
-  const synth::SyntheticSession& s = timingSession();
-  const auto& model = movi87().model;
-  const MarkerTrajectories& markers = s.sets.front().observations.aim;
-  const fit::MarkerBinding binding = fit::bindMarkers(model, markers, "aim points");
-  const Subject& truth = s.sets.front().subject.body;
+/// The tracking benchmarks' frames: the timing session's aim points with the true scales and the model's offsets.
+struct TrackingFrames {
+  const kinematics::Model<double>& model = movi87().model;
   Eigen::Matrix3Xd scales = Eigen::Matrix3Xd::Ones(3, model.numScaleGroups()), offsets = model.markerOffsets();
-  for (int g = 0; g < truth.numScaleGroups(); ++g) scales.col(model.findScaleGroup(truth.scale_group_names[g])) = truth.group_scales.col(g);
-  fit::IkSolver solver(model, {});
-  std::vector<Eigen::Matrix3Xd> targets(markers.frames);
-  std::vector<Eigen::VectorXd> weights(markers.frames);
-  for (int f = 0; f < markers.frames; ++f)
-    fit::frameTargets(model, markers, binding, f, 0.0, targets[f], weights[f]);
+  std::vector<Eigen::Matrix3Xd> targets;
+  std::vector<Eigen::VectorXd> weights;
+
+  TrackingFrames() {
+    const synth::SyntheticSession& s = timingSession();
+    const MarkerTrajectories& markers = s.sets.front().observations.aim;
+    const fit::MarkerBinding binding = fit::bindMarkers(model, markers, "aim points");
+    const Subject& truth = s.sets.front().subject.body;
+    for (int g = 0; g < truth.numScaleGroups(); ++g)
+      scales.col(model.findScaleGroup(truth.scale_group_names[g])) = truth.group_scales.col(g);
+    targets.resize(markers.frames);
+    weights.resize(markers.frames);
+    for (int f = 0; f < markers.frames; ++f) fit::frameTargets(model, markers, binding, f, 0.0, targets[f], weights[f]);
+  }
+  int frames() const { return static_cast<int>(targets.size()); }
+};
+
+const TrackingFrames& trackingFrames() {
+  static const TrackingFrames t;
+  return t;
+}
+
+void BM_TrackingIkFrame(benchmark::State& state) {
+  const TrackingFrames& t = trackingFrames();
+  fit::IkSolver solver(t.model, {});
   // As trackTrial: the start extrapolated from the previous two frames (the first frame after a cold one: the previous).
   Eigen::VectorXd q, before, last;
-  solver.solveCold(scales.data(), offsets.data(), targets[0], weights[0], q);
+  solver.solveCold(t.scales.data(), t.offsets.data(), t.targets[0], t.weights[0], q);
   int f = 0;
   bool have_before = false;
   long iterations = 0;
   for (auto _ : state) {
-    f = (f + 1) % markers.frames;
+    f = (f + 1) % t.frames();
     if (f == 0) {
-      solver.solveCold(scales.data(), offsets.data(), targets[0], weights[0], q);
+      solver.solveCold(t.scales.data(), t.offsets.data(), t.targets[0], t.weights[0], q);
       have_before = false;
     }
     last = q;
     iterations +=
-        solver.track(scales.data(), offsets.data(), targets[f], weights[f], q, true, have_before ? &before : nullptr)
+        solver.track(t.scales.data(), t.offsets.data(), t.targets[f], t.weights[f], q, true, have_before ? &before : nullptr)
             .iterations;
     before.swap(last);
     have_before = true;
@@ -430,6 +447,60 @@ void BM_TrackingIkFrame(benchmark::State& state) {
   state.SetLabel("87 markers, 40 coordinates, warm start extrapolated from the previous two frames");
 }
 BENCHMARK(BM_TrackingIkFrame)->Unit(benchmark::kMicrosecond);
+
+/// The same frames as a Ceres problem each, built per frame (the frame's coordinates only; the same Huber loss,
+/// weights and soft limits; the locked coordinates held; Ceres' default LM and tolerances, dense normal Cholesky),
+/// from the same extrapolated starts (without the check): the marker residual analytic (MarkerCost on shared frame
+/// kinematics, as the subject fit) or its autodiff twin (MarkerCostFunctor, Jets of 4).
+void BM_TrackingIkFrameCeres(benchmark::State& state) {
+  const TrackingFrames& t = trackingFrames();
+  const bool autodiff = state.range(0) != 0;
+  const int nq = t.model.numCoordinates();
+  Eigen::Matrix3Xd scales = t.scales, offsets = t.offsets;  // constant blocks
+  const std::vector<costs::CoordinateTerm> terms = fit::IkSolver(t.model, {}).coordinateTerms();
+  std::vector<int> locked;
+  for (int c = 0; c < nq; ++c)
+    if (t.model.coordinate(c).locked) locked.push_back(c);
+  auto jets = std::make_shared<costs::JetKinematics<4>>(t.model);
+  Eigen::VectorXd cold, q, previous, before;  // frame 0 from its cold IK, as BM_TrackingIkFrame
+  fit::IkSolver(t.model, {}).solveCold(t.scales.data(), t.offsets.data(), t.targets[0], t.weights[0], cold);
+  previous = before = cold;
+  int f = 0;
+  long iterations = 0;
+  for (auto _ : state) {
+    f = (f + 1) % t.frames();
+    q = f == 0 ? cold : Eigen::VectorXd(2.0 * previous - before);
+    costs::FrameKinematics frame(t.model, q.data(), scales.data(), offsets.data());
+    costs::FrameKinematicsCallback callback({&frame});
+    ceres::Problem::Options problem_options;
+    if (!autodiff) problem_options.evaluation_callback = &callback;
+    ceres::Problem problem(problem_options);
+    for (int m = 0; m < t.model.numMarkers(); ++m) {
+      if (!(t.weights[f][m] > 0.0)) continue;
+      ceres::CostFunction* cost =
+          autodiff ? costs::MarkerCostFunctor<4>::Create(t.model, m, t.targets[f].col(m), scales, offsets, jets)
+                   : new costs::MarkerCost(t.model, m, t.targets[f].col(m), &frame);
+      std::vector<double*> blocks{q.data()};
+      for (int g : costs::markerScaleGroups(t.model, m)) blocks.push_back(scales.col(g).data());
+      blocks.push_back(offsets.col(m).data());
+      problem.AddResidualBlock(
+          cost, new ceres::ScaledLoss(new ceres::HuberLoss(0.03), t.weights[f][m], ceres::TAKE_OWNERSHIP), blocks);
+      for (std::size_t k = 1; k < blocks.size(); ++k) problem.SetParameterBlockConstant(blocks[k]);
+    }
+    problem.AddResidualBlock(new costs::CoordinateTermsCost(nq, terms), nullptr, q.data());
+    problem.SetManifold(q.data(), new ceres::SubsetManifold(nq, locked));
+    ceres::Solver::Options options;
+    options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
+    before = f == 0 ? q : previous;
+    previous = q;
+  }
+  state.counters["LM iterations"] = benchmark::Counter(static_cast<double>(iterations), benchmark::Counter::kAvgIterations);
+  state.SetLabel(autodiff ? "Ceres, autodiff marker residual" : "Ceres, analytic marker residual");
+}
+BENCHMARK(BM_TrackingIkFrameCeres)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -42,10 +42,11 @@ std::string str(Args&&... args) {
   return out.str();
 }
 
-/// Throws mmc::Error(where, message) unless `condition` holds.
-template <typename... Args>
-void check(bool condition, const std::string& where, Args&&... message) {
-  if (!condition) throw Error(where, str(std::forward<Args>(message)...));
+/// Throws mmc::Error(where, message) unless `condition` holds. `where` (a string literal, a std::string) becomes a
+/// std::string only then: a check that passes allocates nothing (forwardKinematics checks on every call).
+template <typename Where, typename... Args>
+void check(bool condition, const Where& where, Args&&... message) {
+  if (!condition) throw Error(std::string(where), str(std::forward<Args>(message)...));
 }
 
 }  // namespace mmc

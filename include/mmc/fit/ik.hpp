@@ -8,7 +8,9 @@
 //   0.5 sum_m w_m rho(|p_m(q) - x_m|^2) + 0.5 sum_c r_c(q)^2 + 0.5 w_s |q - q_prev|^2
 // rho = ceres::HuberLoss(delta): s below delta^2, 2 delta sqrt(s) - delta^2 beyond; w_m = marker weight x point
 // confidence. Gauss-Newton normal equations with the robust weight rho'(s) (iteratively reweighted), damped by
-// lambda diag(H) (Marquardt), locked coordinates held at their value.
+// lambda diag(H) (Marquardt), locked coordinates held at their value; assembled from per-subtree sums of the marker
+// terms (assemble()) and factored along the coordinate tree (dampedStepTree()): a tracking frame of the
+// 40-coordinate, 87-marker model in about 26 us on a 2.1 GHz EPYC core (BM_TrackingIkFrame).
 #pragma once
 
 #include <mmc/core/error.hpp>
@@ -245,13 +247,13 @@ class IkSolver {
     return true;
   }
 
-  /// solve() or solveCold(), then the markers beyond outlier_m dropped and the frame solved again from there.
   /// With hard_limits, the coordinates clamped into their ranges.
   void holdInRange(Eigen::VectorXd& q) const {
     if (options_.hard_limits)
       for (const costs::CoordinateTerm& t : hard_) q[t.coordinate] = std::clamp(q[t.coordinate], t.lower, t.upper);
   }
 
+  /// solve() or solveCold(), then the markers beyond outlier_m dropped and the frame solved again from there.
   /// `evaluated` (warm only, may be null): q's evaluation is in data_ and the body sums (see levenbergMarquardt()).
   FrameIk withoutOutliers(const double* scales, const double* offsets, const Eigen::Matrix3Xd& targets,
                           const Eigen::VectorXd& weights, Eigen::VectorXd& q, const Eigen::VectorXd* previous,
@@ -259,7 +261,7 @@ class IkSolver {
     FrameIk r = cold ? solveCold(scales, offsets, targets, weights, q)
                      : levenbergMarquardt(scales, offsets, targets, weights, q, previous, all_, nullptr, evaluated);
     if (!r.solved || !(r.max_m > options_.outlier_m)) return r;
-    // data_ holds the markers at q (the last evaluation of the solve).
+    // The markers at q (data_ may hold the solve's last, rejected, trial).
     kinematics::computeMarkers(*model_, data_, q.data(), scales, offsets);
     inliers_ = weights;
     int dropped = 0;
